@@ -1,0 +1,1 @@
+"""parkplan: model-based parking planning with imagination."""

@@ -1,0 +1,354 @@
+"""Collision checking of the car's rectangle against polygons and bounds.
+
+Narrow phase. The body rectangle intersects a simple polygon (convex or concave, either winding)
+exactly when one of the polygon's edges meets the rectangle, or, if none does, when the rectangle's
+centre lies inside the polygon (the rectangle is then wholly inside). Edges are clipped against
+the rectangle in the car frame (Liang-Barsky); containment uses the crossing-number rule.
+Touching counts as a collision.
+
+Broad phase. A uniform grid over the obstacles lists, per cell, the edges and polygons whose
+bounding boxes overlap it, so a query only looks at the few edges near the car; a lot with a
+thousand obstacles costs about what one with ten does.
+
+Motions. :func:`motion_free` covers the whole swept footprint of one arc. It samples the arc so
+that no point of the body moves more than ``resolution`` metres between samples, and tests each
+sample with the rectangle grown by half that travel: a point that moves at most ``r`` between two
+samples stays within ``r / 2`` of one of them, so the union of the grown rectangles contains the
+swept area and no obstacle, however thin, slips between samples.
+
+The kernels are compiled with numba and take a :class:`CollisionModel` (a tuple of arrays); the
+:class:`CollisionChecker` class builds one and wraps the kernels for use from Python.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from typing import NamedTuple
+
+import numpy as np
+from numba import njit
+
+from parkplan.vehicle import Vehicle, arc_step
+
+#: Upper bound on broad-phase grid cells; beyond it the cells are made larger.
+MAX_GRID_CELLS = 1 << 18
+
+
+class CollisionModel(NamedTuple):
+    """Arrays the compiled collision kernels work on (see module docstring)."""
+
+    edges: np.ndarray  # (E, 4) x0, y0, x1, y1
+    verts: np.ndarray  # (V, 2) polygon vertices, polygons one after another
+    poly_start: np.ndarray  # (M + 1,) offsets of each polygon in verts
+    poly_bbox: np.ndarray  # (M, 4) xmin, ymin, xmax, ymax
+    grid: np.ndarray  # (3,) origin x, origin y, cell size
+    grid_shape: np.ndarray  # (2,) nx, ny
+    cell_edge_start: np.ndarray  # (nx * ny + 1,)
+    cell_edges: np.ndarray
+    cell_poly_start: np.ndarray  # (nx * ny + 1,)
+    cell_polys: np.ndarray
+    bounds: np.ndarray  # (4,) xmin, xmax, ymin, ymax; +-inf where absent
+    body: np.ndarray  # (4,) rear extent, front extent, half width, safety margin
+    resolution: float  # largest travel of any body point between two motion samples [m]
+
+
+def _cell_lists(boxes: np.ndarray, origin: np.ndarray, cell: float, shape: tuple[int, int]):
+    """CSR lists of the items whose boxes (K, 4: xmin, ymin, xmax, ymax) overlap each cell."""
+    nx, ny = shape
+    per_cell: list[list[int]] = [[] for _ in range(nx * ny)]
+    for k, (x0, y0, x1, y1) in enumerate(boxes):
+        i0 = max(0, int(math.floor((x0 - origin[0]) / cell)))
+        i1 = min(nx - 1, int(math.floor((x1 - origin[0]) / cell)))
+        j0 = max(0, int(math.floor((y0 - origin[1]) / cell)))
+        j1 = min(ny - 1, int(math.floor((y1 - origin[1]) / cell)))
+        for j in range(j0, j1 + 1):
+            for i in range(i0, i1 + 1):
+                per_cell[j * nx + i].append(k)
+    start = np.zeros(nx * ny + 1, dtype=np.int64)
+    start[1:] = np.cumsum([len(c) for c in per_cell])
+    items = np.fromiter((k for c in per_cell for k in c), dtype=np.int64, count=int(start[-1]))
+    return start, items
+
+
+def build_model(
+    obstacles: Sequence[np.ndarray],
+    vehicle: Vehicle,
+    bounds: tuple[float, float, float, float] | None = None,
+    margin: float = 0.0,
+    resolution: float = 0.05,
+    cell_size: float = 1.0,
+) -> CollisionModel:
+    """Build the arrays of a :class:`CollisionModel`.
+
+    Parameters
+    ----------
+    obstacles : sequence of (n_i, 2) arrays
+        Simple polygons, open or closed (a repeated first vertex is dropped), any winding.
+    vehicle : Vehicle
+        Supplies the body rectangle.
+    bounds : (xmin, xmax, ymin, ymax), optional
+        The body must stay inside this box; ``None`` means no bounds.
+    margin : float
+        Safety margin added on every side of the body [m].
+    resolution : float
+        Largest travel of any body point between two samples of a motion [m].
+    cell_size : float
+        Broad-phase cell edge [m]; enlarged if the grid would exceed ``MAX_GRID_CELLS``.
+    """
+    if not resolution > 0:
+        raise ValueError(f"resolution: must be positive, got {resolution!r}")
+    if not margin >= 0:
+        raise ValueError(f"margin: must be non-negative, got {margin!r}")
+    polys = [np.asarray(p, dtype=float).reshape(-1, 2) for p in obstacles]
+    polys = [p[:-1] if len(p) > 3 and np.array_equal(p[0], p[-1]) else p for p in polys]
+    if polys:
+        verts = np.vstack(polys)
+        poly_start = np.concatenate(([0], np.cumsum([len(p) for p in polys]))).astype(np.int64)
+        edges = np.vstack([np.hstack((p, np.roll(p, -1, axis=0))) for p in polys])
+        poly_bbox = np.array([[p[:, 0].min(), p[:, 1].min(), p[:, 0].max(), p[:, 1].max()] for p in polys])
+        lo = verts.min(axis=0) - cell_size
+        hi = verts.max(axis=0) + cell_size
+    else:
+        verts = np.zeros((0, 2))
+        poly_start = np.zeros(1, dtype=np.int64)
+        edges = np.zeros((0, 4))
+        poly_bbox = np.zeros((0, 4))
+        lo, hi = np.zeros(2), np.ones(2)
+    extent = hi - lo
+    cell = float(max(cell_size, math.sqrt(extent[0] * extent[1] / MAX_GRID_CELLS)))
+    shape = (max(1, int(math.ceil(extent[0] / cell))), max(1, int(math.ceil(extent[1] / cell))))
+    edge_boxes = np.column_stack(
+        (
+            np.minimum(edges[:, 0], edges[:, 2]),
+            np.minimum(edges[:, 1], edges[:, 3]),
+            np.maximum(edges[:, 0], edges[:, 2]),
+            np.maximum(edges[:, 1], edges[:, 3]),
+        )
+    )
+    ces, ce = _cell_lists(edge_boxes, lo, cell, shape)
+    cps, cp = _cell_lists(poly_bbox, lo, cell, shape)
+    b = np.array([-np.inf, np.inf, -np.inf, np.inf]) if bounds is None else np.asarray(bounds, dtype=float)
+    body = np.array(
+        [vehicle.rear_overhang, vehicle.length - vehicle.rear_overhang, 0.5 * vehicle.width, margin]
+    )
+    return CollisionModel(
+        edges=np.ascontiguousarray(edges),
+        verts=np.ascontiguousarray(verts),
+        poly_start=poly_start,
+        poly_bbox=np.ascontiguousarray(poly_bbox),
+        grid=np.array([lo[0], lo[1], cell]),
+        grid_shape=np.array(shape, dtype=np.int64),
+        cell_edge_start=ces,
+        cell_edges=ce,
+        cell_poly_start=cps,
+        cell_polys=cp,
+        bounds=b,
+        body=body,
+        resolution=float(resolution),
+    )
+
+
+@njit(cache=True)
+def _segment_hits_box(x0: float, y0: float, x1: float, y1: float, a: float, b: float) -> bool:
+    """Does the segment meet the closed box [-a, a] x [-b, b]? (Liang-Barsky clipping.)"""
+    dx = x1 - x0
+    dy = y1 - y0
+    t0 = 0.0
+    t1 = 1.0
+    for k in range(4):
+        if k == 0:
+            p, q = -dx, x0 + a
+        elif k == 1:
+            p, q = dx, a - x0
+        elif k == 2:
+            p, q = -dy, y0 + b
+        else:
+            p, q = dy, b - y0
+        if p == 0.0:
+            if q < 0.0:
+                return False
+        else:
+            t = q / p
+            if p < 0.0:
+                if t > t1:
+                    return False
+                if t > t0:
+                    t0 = t
+            else:
+                if t < t0:
+                    return False
+                if t < t1:
+                    t1 = t
+    return True
+
+
+@njit(cache=True)
+def _point_in_polygon(verts: np.ndarray, start: int, stop: int, px: float, py: float) -> bool:
+    """Crossing-number test of a point against polygon ``verts[start:stop]``."""
+    inside = False
+    j = stop - 1
+    for i in range(start, stop):
+        xi, yi = verts[i, 0], verts[i, 1]
+        xj, yj = verts[j, 0], verts[j, 1]
+        if (yi > py) != (yj > py):
+            xc = xi + (py - yi) * (xj - xi) / (yj - yi)
+            if px < xc:
+                inside = not inside
+        j = i
+    return inside
+
+
+@njit(cache=True)
+def rect_collides(model: CollisionModel, x: float, y: float, yaw: float, grow: float) -> bool:
+    """Does the body at pose (x, y, yaw), grown by ``grow`` on every side, collide?"""
+    rear = model.body[0] + grow
+    front = model.body[1] + grow
+    b = model.body[2] + grow
+    a = 0.5 * (front + rear)
+    off = 0.5 * (front - rear)
+    c = math.cos(yaw)
+    s = math.sin(yaw)
+    cx = x + c * off
+    cy = y + s * off
+    ex = abs(c) * a + abs(s) * b
+    ey = abs(s) * a + abs(c) * b
+    bd = model.bounds
+    if cx - ex < bd[0] or cx + ex > bd[1] or cy - ey < bd[2] or cy + ey > bd[3]:
+        return True
+    gx0 = model.grid[0]
+    gy0 = model.grid[1]
+    cell = model.grid[2]
+    nx = model.grid_shape[0]
+    ny = model.grid_shape[1]
+    i0 = max(0, int(math.floor((cx - ex - gx0) / cell)))
+    i1 = min(nx - 1, int(math.floor((cx + ex - gx0) / cell)))
+    j0 = max(0, int(math.floor((cy - ey - gy0) / cell)))
+    j1 = min(ny - 1, int(math.floor((cy + ey - gy0) / cell)))
+    edges = model.edges
+    for j in range(j0, j1 + 1):
+        for i in range(i0, i1 + 1):
+            cid = j * nx + i
+            for k in range(model.cell_edge_start[cid], model.cell_edge_start[cid + 1]):
+                e = model.cell_edges[k]
+                ux = edges[e, 0] - cx
+                uy = edges[e, 1] - cy
+                vx = edges[e, 2] - cx
+                vy = edges[e, 3] - cy
+                if _segment_hits_box(
+                    c * ux + s * uy, -s * ux + c * uy, c * vx + s * vy, -s * vx + c * vy, a, b
+                ):
+                    return True
+    # No edge meets the rectangle: it is wholly inside or wholly outside each polygon.
+    i = int(math.floor((cx - gx0) / cell))
+    j = int(math.floor((cy - gy0) / cell))
+    if i < 0 or i >= nx or j < 0 or j >= ny:
+        return False
+    cid = j * nx + i
+    for k in range(model.cell_poly_start[cid], model.cell_poly_start[cid + 1]):
+        p = model.cell_polys[k]
+        bb = model.poly_bbox[p]
+        inside_box = bb[0] <= cx <= bb[2] and bb[1] <= cy <= bb[3]
+        lo, hi = model.poly_start[p], model.poly_start[p + 1]
+        if inside_box and _point_in_polygon(model.verts, lo, hi, cx, cy):
+            return True
+    return False
+
+
+@njit(cache=True)
+def pose_free(model: CollisionModel, x: float, y: float, yaw: float) -> bool:
+    """Is the body (plus the safety margin) at this pose collision-free and inside the bounds?"""
+    return not rect_collides(model, x, y, yaw, model.body[3])
+
+
+@njit(cache=True)
+def body_travel(model: CollisionModel, kappa: float, s: float) -> float:
+    """Longest path any point of the (margin-grown) body travels on the arc (kappa, s) [m].
+
+    A body point at distance rho from the turning centre travels |s| * |kappa| * rho; the
+    farthest corner gives rho^2 = (1/|kappa| + half width)^2 + reach^2.
+    """
+    reach = max(model.body[0], model.body[1]) + model.body[3]
+    half = model.body[2] + model.body[3]
+    k = abs(kappa)
+    return abs(s) * math.sqrt((1.0 + k * half) ** 2 + (k * reach) ** 2)
+
+
+@njit(cache=True)
+def motion_free(model: CollisionModel, x: float, y: float, yaw: float, kappa: float, s: float) -> bool:
+    """Is the whole swept footprint of the arc (kappa, s) from this pose free? (module docstring)."""
+    travel = body_travel(model, kappa, s)
+    n = max(1, int(math.ceil(travel / model.resolution - 1e-12)))
+    grow = model.body[3] + 0.5 * travel / n
+    ds = s / n
+    px, py, pyaw = x, y, yaw
+    if rect_collides(model, px, py, pyaw, grow):
+        return False
+    for _ in range(n):
+        px, py, pyaw = arc_step(px, py, pyaw, kappa, ds)
+        if rect_collides(model, px, py, pyaw, grow):
+            return False
+    return True
+
+
+@njit(cache=True)
+def _poses_free(model: CollisionModel, poses: np.ndarray) -> np.ndarray:
+    out = np.empty(poses.shape[0], dtype=np.bool_)
+    for i in range(poses.shape[0]):
+        out[i] = pose_free(model, poses[i, 0], poses[i, 1], poses[i, 2])
+    return out
+
+
+class CollisionChecker:
+    """Validity checking for one scenario: "is this pose free", "is this motion free".
+
+    Planners receive a checker and never see the obstacles themselves.
+
+    Parameters
+    ----------
+    obstacles : sequence of (n_i, 2) arrays
+        Obstacle polygons.
+    vehicle : Vehicle
+        The car.
+    bounds : (xmin, xmax, ymin, ymax), optional
+        Region the body must stay in.
+    margin : float
+        Safety margin around the body [m].
+    resolution : float
+        Swept-motion resolution [m] (see module docstring).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from parkplan.vehicle import Vehicle
+    >>> box = np.array([[3.0, -1.0], [4.0, -1.0], [4.0, 1.0], [3.0, 1.0]])
+    >>> checker = CollisionChecker([box], Vehicle())
+    >>> bool(checker.pose_free(np.array([0.0, 0.0, 0.0]))[0])
+    False
+    >>> bool(checker.pose_free(np.array([-3.0, 0.0, 0.0]))[0])
+    True
+    """
+
+    def __init__(
+        self,
+        obstacles: Sequence[np.ndarray],
+        vehicle: Vehicle,
+        bounds: tuple[float, float, float, float] | None = None,
+        margin: float = 0.0,
+        resolution: float = 0.05,
+    ) -> None:
+        self.vehicle = vehicle
+        self.model = build_model(obstacles, vehicle, bounds, margin, resolution)
+
+    def pose_free(self, poses: np.ndarray) -> np.ndarray:
+        """Boolean array: which of the poses (N, 3) are collision-free."""
+        poses = np.ascontiguousarray(np.atleast_2d(np.asarray(poses, dtype=float)))
+        return _poses_free(self.model, poses)
+
+    def motion_free(
+        self, pose: np.ndarray, steer: float, direction: int, length: float | None = None
+    ) -> bool:
+        """Is the motion of ``length`` (default: one step) from ``pose`` collision-free?"""
+        s = direction * (self.vehicle.step if length is None else length)
+        kappa = math.tan(steer) / self.vehicle.wheelbase
+        return bool(motion_free(self.model, float(pose[0]), float(pose[1]), float(pose[2]), kappa, s))

@@ -1,0 +1,278 @@
+"""Parking planning (paper Algorithm 5) and basic RRT (Algorithm 2) behind one entry point.
+
+:func:`plan` builds the collision model, checks the start and goal, builds the target tree
+(``method="model"``: the imagined tree of the scenario's slot kind; ``method="rrt"``: the goal
+alone), grows the RRT in batches, backtracks, smooths the RRT part (Algorithm 4) and appends the
+target-tree part. Two stopping rules:
+
+* ``stop="paper"``: check for a connection after every batch of ``batch_steps`` (1000) steps, as
+  the paper does, so the step count is a multiple of 1000; among the connections found in the
+  batch the one with the shortest path is used;
+* ``stop="early"``: stop at the first connection.
+
+Every run is bounded by ``max_steps`` and ``time_limit_s`` (checked between batches) and reports
+why it stopped. Randomness comes only from the ``seed`` (an int or a ``numpy.random.Generator``):
+the same seed gives the same path.
+
+Choices where the paper is silent (all in :class:`PlannerSettings`): goal tolerance 0.1 m and
+2 deg; point pursuit's steering grid 1 deg; swept-footprint resolution 0.05 m; free-space samples
+uniform over the scenario bounds (or, without bounds, the box around start, goal and obstacles
+grown by ``region_pad``), rejected while in collision (at most ``sample_tries`` tries).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from parkplan.collision import CollisionChecker
+from parkplan.poses import compose, inverse
+from parkplan.pursuit import steering_grid
+from parkplan.result import SOURCE_RRT, SOURCE_TREE, Path, PlanResult, SearchTree, Status
+from parkplan.rrt import Tree, grow, target_order
+from parkplan.scenario import Scenario
+from parkplan.smoothing import smooth
+from parkplan.target_tree import TargetTree, TreeSettings, build_tree, point_tree
+
+METHODS = ("model", "rrt")
+STOP_RULES = ("paper", "early")
+
+
+@dataclass(frozen=True)
+class PlannerSettings:
+    """Parameters of :func:`plan` (see module docstring). Angles in radians."""
+
+    method: str = "model"
+    stop: str = "paper"
+    batch_steps: int = 1000
+    max_steps: int = 50_000
+    time_limit_s: float = 30.0
+    target_bias: float = 0.5
+    goal_tolerance_xy: float = 0.1
+    goal_tolerance_yaw: float = math.radians(2.0)
+    steer_resolution: float = math.radians(1.0)
+    collision_resolution: float = 0.05
+    safety_margin: float = 0.0
+    sample_tries: int = 8
+    region_pad: float = 5.0
+    smooth: bool = True
+    tree: TreeSettings = field(default_factory=TreeSettings)
+
+    def __post_init__(self) -> None:
+        if self.method not in METHODS:
+            raise ValueError(f"method: must be one of {', '.join(METHODS)}, got {self.method!r}")
+        if self.stop not in STOP_RULES:
+            raise ValueError(f"stop: must be one of {', '.join(STOP_RULES)}, got {self.stop!r}")
+        for name in ("batch_steps", "max_steps", "sample_tries"):
+            if int(getattr(self, name)) < 1:
+                raise ValueError(f"{name}: must be at least 1, got {getattr(self, name)!r}")
+        for name in ("time_limit_s", "goal_tolerance_xy", "goal_tolerance_yaw", "collision_resolution"):
+            if not getattr(self, name) > 0:
+                raise ValueError(f"{name}: must be positive, got {getattr(self, name)!r}")
+        if not 0.0 <= self.target_bias <= 1.0:
+            raise ValueError(f"target_bias: must lie in [0, 1], got {self.target_bias!r}")
+        if not self.safety_margin >= 0:
+            raise ValueError(f"safety_margin: must be non-negative, got {self.safety_margin!r}")
+
+
+def sampling_region(scenario: Scenario, pad: float) -> tuple[float, float, float, float]:
+    """The scenario bounds, or the box around start, goal and obstacles grown by ``pad``."""
+    if scenario.bounds is not None:
+        return scenario.bounds
+    pts = np.vstack([scenario.start[:2], scenario.goal[:2], *scenario.obstacles])
+    lo, hi = pts.min(axis=0) - pad, pts.max(axis=0) + pad
+    return float(lo[0]), float(hi[0]), float(lo[1]), float(hi[1])
+
+
+def _rng(seed: int | np.random.Generator | None) -> np.random.Generator:
+    return seed if isinstance(seed, np.random.Generator) else np.random.default_rng(seed)
+
+
+def _fail(status: Status, stats: dict, **kw) -> PlanResult:
+    stats["total_time_s"] = time.perf_counter() - stats.pop("_t0")
+    return PlanResult(status=status, path=None, stats=stats, **kw)
+
+
+def plan(
+    scenario: Scenario,
+    settings: PlannerSettings | None = None,
+    seed: int | np.random.Generator | None = None,
+    checker: CollisionChecker | None = None,
+) -> PlanResult:
+    """Plan a parking manoeuvre for ``scenario``.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        World, car, start and goal. ``method="model"`` needs ``scenario.slot``.
+    settings : PlannerSettings, optional
+        Method, stopping rule, budgets and tolerances.
+    seed : int or numpy.random.Generator, optional
+        Source of all randomness.
+    checker : CollisionChecker, optional
+        Reuse a checker built for this scenario (same margin and resolution).
+
+    Returns
+    -------
+    PlanResult
+        ``stats`` holds ``method``, ``stop``, ``rrt_steps``, ``tree_nodes`` (RRT), ``target_lines``,
+        ``target_nodes``, ``tree_time_s``, ``plan_time_s`` (search), ``smooth_time_s``,
+        ``total_time_s`` and ``stop_reason``.
+
+    Examples
+    --------
+    >>> from parkplan.lots import perpendicular_lot
+    >>> result = plan(perpendicular_lot(), seed=1)
+    >>> result.status.value
+    'success'
+    """
+    s = settings or PlannerSettings()
+    t0 = time.perf_counter()
+    stats: dict = {"_t0": t0, "method": s.method, "stop": s.stop, "rrt_steps": 0, "tree_nodes": 1}
+    v = scenario.vehicle
+    if checker is None:
+        checker = CollisionChecker(
+            scenario.obstacles, v, scenario.bounds, s.safety_margin, s.collision_resolution
+        )
+    model = checker.model
+    if not checker.pose_free(scenario.start)[0]:
+        stats["stop_reason"] = "the start pose is in collision or outside the bounds"
+        return _fail(Status.INVALID_START, stats)
+    parked = scenario.parked_poses()
+    if not all(checker.pose_free(parked)):
+        stats["stop_reason"] = "the goal pose is in collision or outside the bounds"
+        return _fail(Status.INVALID_GOAL, stats)
+    tt = time.perf_counter()
+    if s.method == "model":
+        if scenario.slot is None:
+            raise ValueError(
+                "slot: the model-based method needs the slot kind (perpendicular, parallel, echelon)"
+            )
+        target = build_tree(scenario.slot, model, v, parked, s.tree)
+    else:
+        target = point_tree(scenario.goal)
+    stats["tree_time_s"] = time.perf_counter() - tt
+    stats["target_lines"] = len(target.lines)
+    stats["target_nodes"] = target.n_nodes
+    stats["target_lines_dropped"] = target.dropped
+    if target.n_nodes == 0:
+        stats["stop_reason"] = "no drive-out line of the target tree is collision-free"
+        return _fail(Status.EMPTY_TARGET_TREE, stats, target_tree=target)
+    result = _search(scenario, s, model, target, _rng(seed), stats)
+    return result
+
+
+def _search(scenario, s: PlannerSettings, model, target: TargetTree, rng, stats: dict) -> PlanResult:
+    v = scenario.vehicle
+    kappas = steering_grid(v, s.steer_resolution)
+    lp, ll, ld, lk, node_line, node_index, nodes, rel, node_goal = target.packed()
+    order = target_order(node_index, node_line)
+    tree = Tree(scenario.start, s.max_steps + 1)
+    xmin, xmax, ymin, ymax = sampling_region(scenario, s.region_pad)
+    lo = np.array([xmin, ymin, -math.pi])
+    hi = np.array([xmax, ymax, math.pi])
+    best = np.array([-1.0, -1.0, np.inf])
+    ptr, steps = 0, 0
+    ts = time.perf_counter()
+    status, reason = None, ""
+    while status is None:
+        n = min(s.batch_steps, s.max_steps - steps)
+        u = rng.random(n)
+        samples = lo + (hi - lo) * rng.random((n, s.sample_tries, 3))
+        tree.count, ptr, ran = grow(
+            model,
+            kappas,
+            v.step,
+            tree.nodes,
+            tree.parent,
+            tree.direction,
+            tree.k,
+            tree.cost,
+            tree.count,
+            nodes,
+            rel,
+            node_goal,
+            order,
+            ptr,
+            s.goal_tolerance_xy,
+            s.goal_tolerance_yaw,
+            lp,
+            ll,
+            ld,
+            lk,
+            node_line,
+            node_index,
+            u,
+            samples,
+            s.target_bias,
+            s.stop == "early",
+            best,
+        )
+        steps += ran
+        if best[0] >= 0:
+            status, reason = Status.SUCCESS, "connected to the target tree"
+        elif steps >= s.max_steps:
+            status, reason = Status.STEP_BUDGET_EXHAUSTED, f"no connection within {s.max_steps} steps"
+        elif time.perf_counter() - stats["_t0"] > s.time_limit_s:
+            status, reason = Status.TIME_BUDGET_EXHAUSTED, f"no connection within {s.time_limit_s:g} s"
+    stats["plan_time_s"] = time.perf_counter() - ts
+    stats["rrt_steps"] = steps
+    stats["tree_nodes"] = tree.count
+    stats["stop_reason"] = reason
+    search = SearchTree(tree.nodes[: tree.count].copy(), tree.parent[: tree.count].copy())
+    if status is not Status.SUCCESS:
+        return _fail(status, stats, search_tree=search, target_tree=target)
+    leaf, j = int(best[0]), int(best[1])
+    idx = tree.branch(leaf)
+    rrt_poses = tree.nodes[idx]
+    rrt_dirs = tree.direction[idx[1:]]
+    rrt_kap = kappas[tree.k[idx[1:]]]
+    line = int(node_line[j])
+    stats["connected_line"] = line
+    stats["connected_node"] = int(node_index[j])
+    tm = time.perf_counter()
+    path = _join(v, model, rrt_poses, rrt_dirs, rrt_kap, target, line, int(node_index[j]))
+    unsmoothed = None
+    if s.smooth and len(rrt_dirs) > 1:
+        curv = np.tan(path.steering) / v.wheelbase
+        sp, sd, sk, n_rrt = smooth(
+            model,
+            kappas,
+            v.step,
+            path.poses,
+            path.directions,
+            curv,
+            len(rrt_dirs),
+            target.lines[line].poses[-1],
+            s.goal_tolerance_xy,
+            s.goal_tolerance_yaw,
+        )
+        source = np.concatenate((np.full(n_rrt, SOURCE_RRT), path.source[len(rrt_dirs) :]))
+        path, unsmoothed = Path(sp, sd, np.arctan(sk * v.wheelbase), source.astype(np.int64)), path
+    stats["smooth_time_s"] = time.perf_counter() - tm
+    stats["total_time_s"] = time.perf_counter() - stats.pop("_t0")
+    return PlanResult(Status.SUCCESS, path, stats, search, target, unsmoothed)
+
+
+def _join(v, model, poses, dirs, kap, target: TargetTree, line: int, node: int) -> Path:
+    """RRT part plus the target line's remainder moved rigidly to start at the RRT part's last pose.
+
+    The growth kernel checked that remainder for collision when it accepted the connection.
+    """
+    ln = target.lines[line]
+    a = poses[-1]
+    t = ln.poses[node]
+    g = compose(a[0], a[1], a[2], *inverse(t[0], t[1], t[2]))
+    tail = np.array([compose(g[0], g[1], g[2], *p) for p in ln.poses[node + 1 :]]).reshape(-1, 3)
+    all_dirs = np.concatenate((dirs, ln.directions[node:])).astype(np.int64)
+    all_kap = np.concatenate((kap, ln.kappas[node:]))
+    source = np.concatenate((np.full(len(dirs), SOURCE_RRT), np.full(len(ln.directions) - node, SOURCE_TREE)))
+    return Path(
+        poses=np.vstack((poses, tail)),
+        directions=all_dirs,
+        steering=np.arctan(all_kap * v.wheelbase),
+        source=source.astype(np.int64),
+    )

@@ -1,0 +1,72 @@
+"""SE(2) pose arithmetic shared by every module.
+
+A pose is ``(x, y, yaw)``: the rear-axle midpoint in metres and the heading in radians,
+counter-clockwise from +x, wrapped to (-pi, pi]. The functions here are compiled with numba so
+the hot loops (point pursuit, RRT growth, collision checking) can call them without leaving
+machine code; they work unchanged when called from Python.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+TWO_PI = 2.0 * math.pi
+
+
+@njit(cache=True)
+def wrap(angle: float) -> float:
+    """Wrap an angle to (-pi, pi]."""
+    return math.pi - ((math.pi - angle) % TWO_PI)
+
+
+@njit(cache=True)
+def pose_distance(ax: float, ay: float, ayaw: float, bx: float, by: float, byaw: float) -> float:
+    """The paper's distance d = dx^2 + dy^2 + dyaw^2 (Eq. 6), dyaw wrapped to (-pi, pi]."""
+    dyaw = wrap(ayaw - byaw)
+    return (ax - bx) ** 2 + (ay - by) ** 2 + dyaw * dyaw
+
+
+@njit(cache=True)
+def compose(ax: float, ay: float, ayaw: float, bx: float, by: float, byaw: float):
+    """Return a * b: pose ``b`` given in the frame of ``a``, expressed in the world frame."""
+    c = math.cos(ayaw)
+    s = math.sin(ayaw)
+    return ax + c * bx - s * by, ay + s * bx + c * by, wrap(ayaw + byaw)
+
+
+@njit(cache=True)
+def inverse(ax: float, ay: float, ayaw: float):
+    """Return a^-1, so that compose(a, a^-1) is the identity."""
+    c = math.cos(ayaw)
+    s = math.sin(ayaw)
+    return -c * ax - s * ay, s * ax - c * ay, wrap(-ayaw)
+
+
+def wrap_array(angles: np.ndarray) -> np.ndarray:
+    """Vectorised :func:`wrap` for numpy arrays."""
+    return np.pi - np.mod(np.pi - np.asarray(angles, dtype=float), TWO_PI)
+
+
+def relative(frame: np.ndarray, poses: np.ndarray) -> np.ndarray:
+    """Express ``poses`` (N, 3) in the frame of the single pose ``frame`` (3,)."""
+    poses = np.atleast_2d(np.asarray(poses, dtype=float))
+    c, s = math.cos(frame[2]), math.sin(frame[2])
+    dx = poses[:, 0] - frame[0]
+    dy = poses[:, 1] - frame[1]
+    return np.column_stack((c * dx + s * dy, -s * dx + c * dy, wrap_array(poses[:, 2] - frame[2])))
+
+
+def transform(frame: np.ndarray, poses: np.ndarray) -> np.ndarray:
+    """Map ``poses`` (N, 3) given in the frame of ``frame`` (3,) into the world frame."""
+    poses = np.atleast_2d(np.asarray(poses, dtype=float))
+    c, s = math.cos(frame[2]), math.sin(frame[2])
+    return np.column_stack(
+        (
+            frame[0] + c * poses[:, 0] - s * poses[:, 1],
+            frame[1] + s * poses[:, 0] + c * poses[:, 1],
+            wrap_array(poses[:, 2] + frame[2]),
+        )
+    )

@@ -1,0 +1,159 @@
+"""Point pursuit (paper Algorithm 1): the one motion that brings the car closest to a pose.
+
+From pose N, every candidate motion (forward and reverse, each steering angle of a uniform grid
+over [-max_steer, max_steer]) is propagated by one step, and the one whose end minimises the
+paper's distance d = dx^2 + dy^2 + dyaw^2 to the sampled pose P is chosen. If that motion's swept
+footprint collides, the steering angle is lowered step by step to the first collision-free angle
+phi_s and raised to the first collision-free phi_l (same direction), and the one whose end is
+closer to P is kept. The pseudo-code's loops are written loosely; this is their meaning. If no
+angle in that direction is free, the pursuit fails and the caller adds nothing.
+
+The steering grid is a choice (the paper does not give one): 1 deg by default
+(``PlannerSettings.steer_resolution``). Angles are stored as curvatures kappa = tan(phi) / L.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+from parkplan.collision import CollisionModel, motion_free
+from parkplan.poses import compose, pose_distance, wrap
+from parkplan.vehicle import Vehicle, arc_step
+
+
+def steering_grid(vehicle: Vehicle, resolution: float) -> np.ndarray:
+    """Curvatures of the candidate steering angles, from -max to +max, ``resolution`` [rad] apart.
+
+    The grid always contains 0 and both limits.
+    """
+    if not 0 < resolution <= vehicle.max_steer:
+        raise ValueError(f"steer_resolution: must lie in (0, max_steer], got {resolution!r}")
+    half = int(np.ceil(vehicle.max_steer / resolution - 1e-9))
+    angles = np.linspace(-vehicle.max_steer, vehicle.max_steer, 2 * half + 1)
+    return np.tan(angles) / vehicle.wheelbase
+
+
+@njit(cache=True)
+def point_pursuit(
+    model: CollisionModel,
+    kappas: np.ndarray,
+    step: float,
+    x: float,
+    y: float,
+    yaw: float,
+    tx: float,
+    ty: float,
+    tyaw: float,
+    allow_reverse: bool,
+):
+    """One collision-free motion from (x, y, yaw) towards (tx, ty, tyaw) (Algorithm 1).
+
+    Returns
+    -------
+    ok : bool
+        False if no collision-free motion exists in the best direction.
+    nx, ny, nyaw : float
+        End pose A.
+    direction : int
+        +1 forward, -1 reverse (the motion E together with ``k``).
+    k : int
+        Index of the steering angle in ``kappas``.
+    """
+    nk = kappas.shape[0]
+    best_d = np.inf
+    best_k = -1
+    best_dir = 1
+    for direction in (1, -1):
+        if direction == -1 and not allow_reverse:
+            break
+        s = direction * step
+        for k in range(nk):
+            ex, ey, eyaw = arc_step(x, y, yaw, kappas[k], s)
+            d = pose_distance(ex, ey, eyaw, tx, ty, tyaw)
+            if d < best_d:
+                best_d = d
+                best_k = k
+                best_dir = direction
+    s = best_dir * step
+    if motion_free(model, x, y, yaw, kappas[best_k], s):
+        ex, ey, eyaw = arc_step(x, y, yaw, kappas[best_k], s)
+        return True, ex, ey, eyaw, best_dir, best_k
+    lo = -1
+    for k in range(best_k - 1, -1, -1):
+        if motion_free(model, x, y, yaw, kappas[k], s):
+            lo = k
+            break
+    hi = -1
+    for k in range(best_k + 1, nk):
+        if motion_free(model, x, y, yaw, kappas[k], s):
+            hi = k
+            break
+    if lo < 0 and hi < 0:
+        return False, x, y, yaw, best_dir, best_k
+    if lo >= 0 and hi >= 0:
+        lx, ly, lyaw = arc_step(x, y, yaw, kappas[lo], s)
+        hx, hy, hyaw = arc_step(x, y, yaw, kappas[hi], s)
+        if pose_distance(lx, ly, lyaw, tx, ty, tyaw) < pose_distance(hx, hy, hyaw, tx, ty, tyaw):
+            return True, lx, ly, lyaw, best_dir, lo
+        return True, hx, hy, hyaw, best_dir, hi
+    k = lo if lo >= 0 else hi
+    ex, ey, eyaw = arc_step(x, y, yaw, kappas[k], s)
+    return True, ex, ey, eyaw, best_dir, k
+
+
+@njit(cache=True)
+def within(x: float, y: float, yaw: float, tx: float, ty: float, tyaw: float, tol_xy: float, tol_yaw: float):
+    """Is pose (x, y, yaw) within ``tol_xy`` metres and ``tol_yaw`` radians of the target?"""
+    return (x - tx) ** 2 + (y - ty) ** 2 <= tol_xy * tol_xy and abs(wrap(yaw - tyaw)) <= tol_yaw
+
+
+@njit(cache=True)
+def pursue(
+    model: CollisionModel,
+    kappas: np.ndarray,
+    step: float,
+    start: np.ndarray,
+    target: np.ndarray,
+    max_steps: int,
+    rel: np.ndarray,
+    final: np.ndarray,
+    tol_xy: float,
+    tol_yaw: float,
+):
+    """Chain point pursuit from ``start`` towards ``target`` for at most ``max_steps`` motions.
+
+    Used by the smoother (Algorithm 4). The chain has arrived at a pose q when q * rel lies within
+    tolerance of ``final``: with ``rel`` the identity and ``final = target`` that is "q is within
+    tolerance of the target"; the smoother passes the rest of its path as ``rel`` so that arriving
+    means "replaying the rest from q still ends within tolerance of the path's end".
+
+    Returns
+    -------
+    reached : bool
+    poses : (n + 1, 3) array
+        Visited poses, ``start`` first.
+    directions : (n,) int array
+    ks : (n,) int array
+        Steering indices into ``kappas``.
+    """
+    poses = np.empty((max_steps + 1, 3))
+    dirs = np.empty(max_steps, dtype=np.int64)
+    ks = np.empty(max_steps, dtype=np.int64)
+    poses[0] = start
+    x, y, yaw = start[0], start[1], start[2]
+    for i in range(max_steps):
+        ok, x, y, yaw, d, k = point_pursuit(
+            model, kappas, step, x, y, yaw, target[0], target[1], target[2], True
+        )
+        if not ok:
+            return False, poses[: i + 1], dirs[:i], ks[:i]
+        poses[i + 1, 0] = x
+        poses[i + 1, 1] = y
+        poses[i + 1, 2] = yaw
+        dirs[i] = d
+        ks[i] = k
+        fx, fy, fyaw = compose(x, y, yaw, rel[0], rel[1], rel[2])
+        if within(fx, fy, fyaw, final[0], final[1], final[2], tol_xy, tol_yaw):
+            return True, poses[: i + 2], dirs[: i + 1], ks[: i + 1]
+    return False, poses, dirs, ks

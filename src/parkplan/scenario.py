@@ -1,0 +1,241 @@
+"""Scenarios: the world (obstacles, bounds), the car, and the query (start and goal poses).
+
+The file form is JSON, in metres and radians, poses at the rear-axle midpoint::
+
+    {"slot": "perpendicular" | "parallel" | "echelon",
+     "vehicle": {"wheelbase", "length", "width", "rear_overhang", "max_steer_deg"},
+     "start": {"x", "y", "yaw"}, "goal": {"x", "y", "yaw"},
+     "obstacles": [{"polygon": [[x, y], ...]}, ...],
+     "bounds": {"xmin", "xmax", "ymin", "ymax"}}
+
+``vehicle`` and ``bounds`` are optional. Extra keys are kept in ``Scenario.meta`` and written back.
+Every problem found while reading is raised as :class:`ScenarioError` naming the field.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import shapely
+
+from parkplan.vehicle import Vehicle
+
+SLOT_KINDS = ("perpendicular", "parallel", "echelon")
+
+
+class ScenarioError(ValueError):
+    """A scenario is malformed; the message names the field and the problem."""
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """A parking problem.
+
+    Parameters
+    ----------
+    start, goal : (3,) arrays
+        Rear-axle poses ``(x, y, yaw)``; the goal is the parked pose.
+    obstacles : tuple of (n_i, 2) arrays
+        Simple polygons (convex or concave, either winding).
+    vehicle : Vehicle
+        The car.
+    slot : str or None
+        "perpendicular", "parallel" or "echelon"; selects the target tree.
+    bounds : (xmin, xmax, ymin, ymax) or None
+        Box the car must stay in and the planner samples from.
+    name : str
+        Label for summaries and plots.
+    either_facing : bool
+        The car may end parked facing either way in the slot: the goal, or the goal turned by pi
+        about the body centre (same footprint). The paper's parallel tree uses both facings.
+    meta : dict
+        Extra fields (for example the slot outline used by plots), passed through files.
+    """
+
+    start: np.ndarray
+    goal: np.ndarray
+    obstacles: tuple[np.ndarray, ...]
+    vehicle: Vehicle = field(default_factory=Vehicle)
+    slot: str | None = None
+    bounds: tuple[float, float, float, float] | None = None
+    name: str = "scenario"
+    either_facing: bool = False
+    meta: dict = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "start", _pose_array(self.start, "start"))
+        object.__setattr__(self, "goal", _pose_array(self.goal, "goal"))
+        polys = tuple(_polygon(p, f"obstacles[{i}].polygon") for i, p in enumerate(self.obstacles))
+        object.__setattr__(self, "obstacles", polys)
+        if self.slot is not None and self.slot not in SLOT_KINDS:
+            raise ScenarioError(f"slot: must be one of {', '.join(SLOT_KINDS)}, got {self.slot!r}")
+        if self.bounds is not None:
+            object.__setattr__(self, "bounds", _bounds(self.bounds))
+
+    def parked_poses(self) -> np.ndarray:
+        """Every pose that counts as parked (k, 3): the goal, and its flip if ``either_facing``."""
+        if not self.either_facing:
+            return self.goal.reshape(1, 3)
+        off = 2.0 * self.vehicle.center_offset
+        x, y, yaw = self.goal
+        flip = math.pi - ((math.pi - (yaw + math.pi)) % (2 * math.pi))
+        return np.array([self.goal, [x + off * math.cos(yaw), y + off * math.sin(yaw), flip]])
+
+    def to_dict(self) -> dict:
+        """The JSON-ready form (see module docstring)."""
+        out: dict[str, Any] = dict(self.meta)
+        out.update(
+            {
+                "name": self.name,
+                "slot": self.slot,
+                "vehicle": self.vehicle.to_dict(),
+                "start": _pose_dict(self.start),
+                "goal": _pose_dict(self.goal),
+                "obstacles": [{"polygon": p.tolist()} for p in self.obstacles],
+            }
+        )
+        if self.either_facing:
+            out["either_facing"] = True
+        if self.bounds is not None:
+            out["bounds"] = dict(zip(("xmin", "xmax", "ymin", "ymax"), self.bounds, strict=True))
+        return out
+
+    def save(self, path: str | Path) -> None:
+        """Write the scenario as JSON."""
+        Path(path).write_text(json.dumps(self.to_dict(), indent=1) + "\n")
+
+
+def _number(value: Any, where: str) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise ScenarioError(f"{where}: must be a number, got {value!r}")
+    if not math.isfinite(value):
+        raise ScenarioError(f"{where}: must be finite, got {value!r}")
+    return float(value)
+
+
+def _pose_array(value: Any, where: str) -> np.ndarray:
+    if isinstance(value, dict):
+        for key in ("x", "y", "yaw"):
+            if key not in value:
+                raise ScenarioError(f"{where}.{key}: missing")
+        vals = [_number(value[k], f"{where}.{k}") for k in ("x", "y", "yaw")]
+    else:
+        arr = np.asarray(value, dtype=float).ravel()
+        if arr.shape != (3,):
+            raise ScenarioError(f"{where}: must be (x, y, yaw), got shape {arr.shape}")
+        vals = [_number(float(v), f"{where}[{i}]") for i, v in enumerate(arr)]
+    vals[2] = math.pi - ((math.pi - vals[2]) % (2 * math.pi))
+    return np.array(vals)
+
+
+def _pose_dict(pose: np.ndarray) -> dict:
+    return {"x": float(pose[0]), "y": float(pose[1]), "yaw": float(pose[2])}
+
+
+def _polygon(value: Any, where: str) -> np.ndarray:
+    try:
+        arr = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise ScenarioError(f"{where}: must be a list of [x, y] pairs") from None
+    if arr.ndim != 2 or arr.shape[1] != 2:
+        raise ScenarioError(f"{where}: must be a list of [x, y] pairs")
+    if not np.all(np.isfinite(arr)):
+        raise ScenarioError(f"{where}: coordinates must be finite numbers")
+    # Repeated consecutive vertices (and a closing copy of the first) carry no shape.
+    keep = np.any(arr != np.roll(arr, 1, axis=0), axis=1)
+    arr = arr[keep] if keep.any() else arr[:1]
+    if len(arr) < 3:
+        raise ScenarioError(f"{where}: needs at least three distinct points, got {len(arr)}")
+    ring = shapely.LinearRing(arr)
+    if not ring.is_simple:
+        raise ScenarioError(f"{where}: is self-intersecting")
+    if shapely.Polygon(arr).area <= 0:
+        raise ScenarioError(f"{where}: has zero area")
+    return arr
+
+
+def _bounds(value: Any) -> tuple[float, float, float, float]:
+    if isinstance(value, dict):
+        for key in ("xmin", "xmax", "ymin", "ymax"):
+            if key not in value:
+                raise ScenarioError(f"bounds.{key}: missing")
+        vals = tuple(_number(value[k], f"bounds.{k}") for k in ("xmin", "xmax", "ymin", "ymax"))
+    else:
+        vals = tuple(_number(float(v), f"bounds[{i}]") for i, v in enumerate(value))
+        if len(vals) != 4:
+            raise ScenarioError("bounds: must be (xmin, xmax, ymin, ymax)")
+    if not (vals[0] < vals[1] and vals[2] < vals[3]):
+        raise ScenarioError(f"bounds: need xmin < xmax and ymin < ymax, got {vals}")
+    return vals  # type: ignore[return-value]
+
+
+def _vehicle(value: Any) -> Vehicle:
+    if value is None:
+        return Vehicle()
+    if not isinstance(value, dict):
+        raise ScenarioError("vehicle: must be an object")
+    known = {"wheelbase", "length", "width", "rear_overhang", "max_steer_deg", "step"}
+    unknown = set(value) - known
+    if unknown:
+        raise ScenarioError(
+            f"vehicle.{sorted(unknown)[0]}: unknown field (known: {', '.join(sorted(known))})"
+        )
+    args = {k: _number(v, f"vehicle.{k}") for k, v in value.items()}
+    try:
+        return Vehicle(**args)
+    except ValueError as err:
+        raise ScenarioError(str(err)) from None
+
+
+def scenario_from_dict(data: Any, name: str = "scenario") -> Scenario:
+    """Build and validate a :class:`Scenario` from its JSON form."""
+    if not isinstance(data, dict):
+        raise ScenarioError("scenario: the file must hold a JSON object")
+    for key in ("start", "goal", "obstacles"):
+        if key not in data:
+            raise ScenarioError(f"{key}: missing")
+    obstacles = data["obstacles"]
+    if not isinstance(obstacles, list):
+        raise ScenarioError("obstacles: must be a list")
+    polys = []
+    for i, ob in enumerate(obstacles):
+        if not isinstance(ob, dict) or "polygon" not in ob:
+            raise ScenarioError(f"obstacles[{i}].polygon: missing")
+        polys.append(_polygon(ob["polygon"], f"obstacles[{i}].polygon"))
+    slot = data.get("slot")
+    if slot is not None and not isinstance(slot, str):
+        raise ScenarioError(f"slot: must be a string, got {slot!r}")
+    facing = data.get("either_facing", False)
+    if not isinstance(facing, bool):
+        raise ScenarioError(f"either_facing: must be true or false, got {facing!r}")
+    known = {"slot", "vehicle", "start", "goal", "obstacles", "bounds", "name", "either_facing"}
+    return Scenario(
+        start=_pose_array(data["start"], "start"),
+        goal=_pose_array(data["goal"], "goal"),
+        obstacles=tuple(polys),
+        vehicle=_vehicle(data.get("vehicle")),
+        slot=slot,
+        bounds=None if data.get("bounds") is None else _bounds(data["bounds"]),
+        name=str(data.get("name", name)),
+        either_facing=facing,
+        meta={k: v for k, v in data.items() if k not in known},
+    )
+
+
+def load_scenario(path: str | Path) -> Scenario:
+    """Read a scenario JSON file; raise :class:`ScenarioError` on any problem."""
+    path = Path(path)
+    try:
+        text = path.read_text()
+    except OSError as err:
+        raise ScenarioError(f"{path}: cannot be read ({err.strerror})") from None
+    try:
+        data = json.loads(text)
+    except json.JSONDecodeError as err:
+        raise ScenarioError(f"{path}: not valid JSON (line {err.lineno}: {err.msg})") from None
+    return scenario_from_dict(data, name=path.stem)
