@@ -45,6 +45,11 @@ def _axle_from_centre(cx: float, cy: float, yaw: float, vehicle: Vehicle) -> np.
     return np.array([cx - off * math.cos(yaw), cy - off * math.sin(yaw), yaw])
 
 
+def _reach(start: tuple[float, float, float], vehicle: Vehicle) -> float:
+    """Half-span of a lot along x that keeps the start footprint well inside (1 m spare)."""
+    return abs(start[0]) + vehicle.length + 1.0
+
+
 def _check_fits(value: float, needed: float, name: str) -> None:
     if not value > needed:
         raise ValueError(f"{name}: {value:g} m leaves no room for the car (needs more than {needed:g} m)")
@@ -77,9 +82,10 @@ def perpendicular_lot(
     _check_fits(slot_width, v.width, "slot_width")
     _check_fits(slot_depth, v.length, "slot_depth")
     _check_fits(aisle_width, v.width, "aisle_width")
+    start = start if start is not None else (-8.0, 0.5 * aisle_width, 0.0)
     gap = 0.5 * (slot_depth - v.length)
     centre_y = -slot_depth + gap + 0.5 * v.length
-    half_span = (neighbours + 1.5) * slot_width
+    half_span = max((neighbours + 1.5) * slot_width, _reach(start, v))
     obstacles = [
         _box(k * slot_width, centre_y, math.pi / 2, v.length, v.width)
         for k in range(-neighbours, neighbours + 1)
@@ -88,7 +94,7 @@ def perpendicular_lot(
     obstacles.append(_aabb(-half_span, -slot_depth - WALL, half_span, -slot_depth))
     obstacles.append(_aabb(-half_span, aisle_width, half_span, aisle_width + WALL))
     return Scenario(
-        start=np.array(start if start is not None else (-8.0, 0.5 * aisle_width, 0.0)),
+        start=np.array(start),
         goal=_axle_from_centre(0.0, centre_y, math.pi / 2, v),
         obstacles=tuple(obstacles),
         vehicle=v,
@@ -131,18 +137,19 @@ def parallel_lot(
     _check_fits(slot_length, v.length, "slot_length")
     _check_fits(lane_width, v.width, "lane_width")
     _check_fits(road_width, v.width, "road_width")
+    start = start if start is not None else (-9.0, lane_width + 0.5 * road_width - 0.5, 0.0)
     cy = 0.5 * lane_width
     obstacles = []
     for side in (-1, 1):
         for k in range(neighbours):
             cx = side * (0.5 * slot_length + 0.5 * v.length + k * (v.length + neighbour_gap))
             obstacles.append(_box(cx, cy, 0.0, v.length, v.width))
-    half_span = 0.5 * slot_length + neighbours * (v.length + neighbour_gap) + 1.0
+    half_span = max(0.5 * slot_length + neighbours * (v.length + neighbour_gap) + 1.0, _reach(start, v))
     top = lane_width + road_width
     obstacles.append(_aabb(-half_span, -WALL, half_span, 0.0))
     obstacles.append(_aabb(-half_span, top, half_span, top + WALL))
     return Scenario(
-        start=np.array(start if start is not None else (-9.0, lane_width + 0.5 * road_width - 0.5, 0.0)),
+        start=np.array(start),
         goal=_axle_from_centre(0.0, cy, 0.0, v),
         obstacles=tuple(obstacles),
         vehicle=v,
@@ -189,6 +196,7 @@ def echelon_lot(
     _check_fits(slot_width, v.width, "slot_width")
     _check_fits(slot_depth, v.length, "slot_depth")
     _check_fits(aisle_width, v.width, "aisle_width")
+    start = start if start is not None else (-9.0, 0.5 * aisle_width, 0.0)
     alpha = math.radians(slot_angle_deg)
     yaw = -alpha
     ux, uy = math.cos(yaw), math.sin(yaw)
@@ -201,13 +209,13 @@ def echelon_lot(
         if k != 0
     ]
     bottom = -(slot_depth * math.sin(alpha) + 0.5 * slot_width * math.cos(alpha))
-    half_span = (neighbours + 1.5) * pitch + slot_depth * math.cos(alpha)
+    half_span = max((neighbours + 1.5) * pitch + slot_depth * math.cos(alpha), _reach(start, v))
     obstacles.append(_aabb(-half_span, bottom - WALL, half_span, bottom))
     obstacles.append(_aabb(-half_span, aisle_width, half_span, aisle_width + WALL))
     stall_centre = 0.5 * slot_depth
     slot = _box(stall_centre * ux, stall_centre * uy, yaw, slot_depth, slot_width)
     return Scenario(
-        start=np.array(start if start is not None else (-9.0, 0.5 * aisle_width, 0.0)),
+        start=np.array(start),
         goal=_axle_from_centre(car_s * ux, car_s * uy, yaw, v),
         obstacles=tuple(obstacles),
         vehicle=v,

@@ -32,7 +32,7 @@ from parkplan.collision import CollisionChecker
 from parkplan.poses import compose, inverse
 from parkplan.pursuit import steering_grid
 from parkplan.result import SOURCE_RRT, SOURCE_TREE, Path, PlanResult, SearchTree, Status
-from parkplan.rrt import Tree, grow, target_order
+from parkplan.rrt import Tree, grow
 from parkplan.scenario import Scenario
 from parkplan.smoothing import smooth
 from parkplan.target_tree import TargetTree, TreeSettings, build_tree, point_tree
@@ -168,8 +168,7 @@ def plan(
 def _search(scenario, s: PlannerSettings, model, target: TargetTree, rng, stats: dict) -> PlanResult:
     v = scenario.vehicle
     kappas = steering_grid(v, s.steer_resolution)
-    lp, ll, ld, lk, node_line, node_index, nodes, rel, node_goal = target.packed()
-    order = target_order(node_index, node_line)
+    pk = target.packed()
     tree = Tree(scenario.start, s.max_steps + 1)
     xmin, xmax, ymin, ymax = sampling_region(scenario, s.region_pad)
     lo = np.array([xmin, ymin, -math.pi])
@@ -183,34 +182,12 @@ def _search(scenario, s: PlannerSettings, model, target: TargetTree, rng, stats:
         u = rng.random(n)
         samples = lo + (hi - lo) * rng.random((n, s.sample_tries, 3))
         tree.count, ptr, ran = grow(
-            model,
-            kappas,
-            v.step,
-            tree.nodes,
-            tree.parent,
-            tree.direction,
-            tree.k,
-            tree.cost,
-            tree.count,
-            nodes,
-            rel,
-            node_goal,
-            order,
-            ptr,
-            s.goal_tolerance_xy,
-            s.goal_tolerance_yaw,
-            lp,
-            ll,
-            ld,
-            lk,
-            node_line,
-            node_index,
-            u,
-            samples,
-            s.target_bias,
-            s.stop == "early",
-            best,
-        )
+            model, kappas, v.step, tree.nodes, tree.parent, tree.direction, tree.k, tree.cost,
+            tree.count, pk.conn_poses, pk.conn_rel, pk.conn_goal, pk.order, ptr,
+            s.goal_tolerance_xy, s.goal_tolerance_yaw, pk.line_poses, pk.line_len, pk.line_dirs,
+            pk.line_kappas, pk.conn_line, pk.conn_index, u, samples, s.target_bias,
+            s.stop == "early", best,
+        )  # fmt: skip
         steps += ran
         if best[0] >= 0:
             status, reason = Status.SUCCESS, "connected to the target tree"
@@ -230,11 +207,11 @@ def _search(scenario, s: PlannerSettings, model, target: TargetTree, rng, stats:
     rrt_poses = tree.nodes[idx]
     rrt_dirs = tree.direction[idx[1:]]
     rrt_kap = kappas[tree.k[idx[1:]]]
-    line = int(node_line[j])
+    line, at = int(pk.conn_line[j]), int(pk.conn_index[j])
     stats["connected_line"] = line
-    stats["connected_node"] = int(node_index[j])
+    stats["connected_index"] = at
     tm = time.perf_counter()
-    path = _join(v, model, rrt_poses, rrt_dirs, rrt_kap, target, line, int(node_index[j]))
+    path = _join(v, model, rrt_poses, rrt_dirs, rrt_kap, target, line, at)
     unsmoothed = None
     if s.smooth and len(rrt_dirs) > 1:
         curv = np.tan(path.steering) / v.wheelbase

@@ -89,7 +89,7 @@ def draw_path(
         return
     v = scenario.vehicle
     every = max(1, int(round(outline_every / v.step)))
-    for i in range(0, len(path.poses), every):
+    for i in [*range(0, len(path.poses) - every // 2, every), len(path.poses) - 1]:
         color = FORWARD if path.directions[min(i, path.n_steps - 1)] > 0 else REVERSE
         ax.add_patch(
             PolygonPatch(

@@ -19,7 +19,8 @@ TWO_PI = 2.0 * math.pi
 @njit(cache=True)
 def wrap(angle: float) -> float:
     """Wrap an angle to (-pi, pi]."""
-    return math.pi - ((math.pi - angle) % TWO_PI)
+    r = math.pi - ((math.pi - angle) % TWO_PI)
+    return math.pi if r <= -math.pi else r  # the remainder can round up to 2 pi
 
 
 @njit(cache=True)
@@ -47,7 +48,8 @@ def inverse(ax: float, ay: float, ayaw: float):
 
 def wrap_array(angles: np.ndarray) -> np.ndarray:
     """Vectorised :func:`wrap` for numpy arrays."""
-    return np.pi - np.mod(np.pi - np.asarray(angles, dtype=float), TWO_PI)
+    r = np.pi - np.mod(np.pi - np.asarray(angles, dtype=float), TWO_PI)
+    return np.where(r <= -np.pi, np.pi, r)
 
 
 def relative(frame: np.ndarray, poses: np.ndarray) -> np.ndarray:

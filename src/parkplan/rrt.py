@@ -16,15 +16,21 @@ and its end is within tolerance of the goal; there is no jump at the junction.
 
 Cyclic order ("in proper order", which the paper leaves open): outermost nodes of all lines first,
 then the next layer in, and so on, because the outer nodes lie in the aisle where the RRT arrives.
+Connection is tested against every pose of the lines' fixed-angle parts, not only the 20 nodes
+(:class:`parkplan.target_tree.PackedTree`); a cheap necessary test comes first: replaying a line
+rotates its end by exactly the heading difference between A and the candidate, so that difference
+must already be within the yaw tolerance.
 """
 
 from __future__ import annotations
+
+import math
 
 import numpy as np
 from numba import njit
 
 from parkplan.collision import CollisionModel, motion_free, pose_free
-from parkplan.poses import compose, inverse, pose_distance
+from parkplan.poses import compose, inverse, pose_distance, wrap
 from parkplan.pursuit import point_pursuit, within
 
 
@@ -150,8 +156,14 @@ def grow(
         edge_dir[count] = dr
         edge_k[count] = k
         cost[count] = cost[nn] + step
+        ca = math.cos(ayaw)
+        sa = math.sin(ayaw)
         for j in range(n_targets):
-            fx, fy, fyaw = compose(ax, ay, ayaw, rel[j, 0], rel[j, 1], rel[j, 2])
+            if abs(wrap(ayaw - targets[j, 2])) > tol_yaw:
+                continue
+            fx = ax + ca * rel[j, 0] - sa * rel[j, 1]
+            fy = ay + sa * rel[j, 0] + ca * rel[j, 1]
+            fyaw = ayaw + rel[j, 2]
             if not within(
                 fx, fy, fyaw, target_goal[j, 0], target_goal[j, 1], target_goal[j, 2], tol_xy, tol_yaw
             ):
@@ -182,12 +194,3 @@ def grow(
         if early and best[0] >= 0:
             return count, ptr, it + 1
     return count, ptr, u_choice.shape[0]
-
-
-def target_order(node_index: np.ndarray, node_line: np.ndarray) -> np.ndarray:
-    """Cyclic sampling order of target nodes: outermost layer of every line first (docstring)."""
-    layer = np.zeros(len(node_index), dtype=np.int64)
-    for line in np.unique(node_line):
-        sel = np.flatnonzero(node_line == line)
-        layer[sel] = np.argsort(np.argsort(node_index[sel]))
-    return np.lexsort((node_line, layer)).astype(np.int64)

@@ -23,6 +23,7 @@ from typing import Any
 import numpy as np
 import shapely
 
+from parkplan.poses import wrap
 from parkplan.vehicle import Vehicle
 
 SLOT_KINDS = ("perpendicular", "parallel", "echelon")
@@ -83,8 +84,7 @@ class Scenario:
             return self.goal.reshape(1, 3)
         off = 2.0 * self.vehicle.center_offset
         x, y, yaw = self.goal
-        flip = math.pi - ((math.pi - (yaw + math.pi)) % (2 * math.pi))
-        return np.array([self.goal, [x + off * math.cos(yaw), y + off * math.sin(yaw), flip]])
+        return np.array([self.goal, [x + off * math.cos(yaw), y + off * math.sin(yaw), wrap(yaw + math.pi)]])
 
     def to_dict(self) -> dict:
         """The JSON-ready form (see module docstring)."""
@@ -111,11 +111,26 @@ class Scenario:
 
 
 def _number(value: Any, where: str) -> float:
+    if isinstance(value, np.generic):
+        value = value.item()
     if isinstance(value, bool) or not isinstance(value, (int, float)):
         raise ScenarioError(f"{where}: must be a number, got {value!r}")
-    if not math.isfinite(value):
+    try:
+        out = float(value)
+    except OverflowError:
+        raise ScenarioError(f"{where}: must be finite, got a number too large for a float") from None
+    if not math.isfinite(out):
         raise ScenarioError(f"{where}: must be finite, got {value!r}")
-    return float(value)
+    return out
+
+
+def _numbers(value: Any, count: int, where: str, form: str) -> list[float]:
+    """A list/tuple/array of exactly ``count`` numbers."""
+    if isinstance(value, np.ndarray):
+        value = value.ravel().tolist()
+    if not isinstance(value, (list, tuple)) or len(value) != count:
+        raise ScenarioError(f"{where}: must be {form}, got {value!r}")
+    return [_number(v, f"{where}[{i}]") for i, v in enumerate(value)]
 
 
 def _pose_array(value: Any, where: str) -> np.ndarray:
@@ -125,11 +140,8 @@ def _pose_array(value: Any, where: str) -> np.ndarray:
                 raise ScenarioError(f"{where}.{key}: missing")
         vals = [_number(value[k], f"{where}.{k}") for k in ("x", "y", "yaw")]
     else:
-        arr = np.asarray(value, dtype=float).ravel()
-        if arr.shape != (3,):
-            raise ScenarioError(f"{where}: must be (x, y, yaw), got shape {arr.shape}")
-        vals = [_number(float(v), f"{where}[{i}]") for i, v in enumerate(arr)]
-    vals[2] = math.pi - ((math.pi - vals[2]) % (2 * math.pi))
+        vals = _numbers(value, 3, where, "an object {x, y, yaw} or a list [x, y, yaw]")
+    vals[2] = wrap(vals[2])
     return np.array(vals)
 
 
@@ -138,14 +150,19 @@ def _pose_dict(pose: np.ndarray) -> dict:
 
 
 def _polygon(value: Any, where: str) -> np.ndarray:
-    try:
-        arr = np.asarray(value, dtype=float)
-    except (TypeError, ValueError):
-        raise ScenarioError(f"{where}: must be a list of [x, y] pairs") from None
-    if arr.ndim != 2 or arr.shape[1] != 2:
-        raise ScenarioError(f"{where}: must be a list of [x, y] pairs")
-    if not np.all(np.isfinite(arr)):
-        raise ScenarioError(f"{where}: coordinates must be finite numbers")
+    if isinstance(value, np.ndarray) and value.dtype.kind in "iuf":
+        arr = value.astype(float)
+        if arr.ndim != 2 or arr.shape[1] != 2:
+            raise ScenarioError(f"{where}: must be a list of [x, y] pairs")
+        if not np.all(np.isfinite(arr)):
+            raise ScenarioError(f"{where}: coordinates must be finite numbers")
+    else:
+        if isinstance(value, np.ndarray):
+            value = value.tolist()
+        if not isinstance(value, (list, tuple)):
+            raise ScenarioError(f"{where}: must be a list of [x, y] pairs")
+        arr = np.array([_numbers(p, 2, f"{where}[{i}]", "an [x, y] pair") for i, p in enumerate(value)],
+                       dtype=float).reshape(-1, 2)
     # Repeated consecutive vertices (and a closing copy of the first) carry no shape.
     keep = np.any(arr != np.roll(arr, 1, axis=0), axis=1)
     arr = arr[keep] if keep.any() else arr[:1]
@@ -166,9 +183,7 @@ def _bounds(value: Any) -> tuple[float, float, float, float]:
                 raise ScenarioError(f"bounds.{key}: missing")
         vals = tuple(_number(value[k], f"bounds.{k}") for k in ("xmin", "xmax", "ymin", "ymax"))
     else:
-        vals = tuple(_number(float(v), f"bounds[{i}]") for i, v in enumerate(value))
-        if len(vals) != 4:
-            raise ScenarioError("bounds: must be (xmin, xmax, ymin, ymax)")
+        vals = tuple(_numbers(value, 4, "bounds", "an object {xmin, xmax, ymin, ymax} or a list of four"))
     if not (vals[0] < vals[1] and vals[2] < vals[3]):
         raise ScenarioError(f"bounds: need xmin < xmax and ymin < ymax, got {vals}")
     return vals  # type: ignore[return-value]
@@ -231,9 +246,11 @@ def load_scenario(path: str | Path) -> Scenario:
     """Read a scenario JSON file; raise :class:`ScenarioError` on any problem."""
     path = Path(path)
     try:
-        text = path.read_text()
+        text = path.read_text(encoding="utf-8")
     except OSError as err:
         raise ScenarioError(f"{path}: cannot be read ({err.strerror})") from None
+    except UnicodeDecodeError:
+        raise ScenarioError(f"{path}: not a UTF-8 text file") from None
     try:
         data = json.loads(text)
     except json.JSONDecodeError as err:

@@ -17,20 +17,26 @@ Strategies (the paper's), each line ending in ``nodes_per_line`` = 20 nodes:
 * echelon: reverse, straight, then a fixed angle from 0 to 30 deg, turning towards the aisle's
   open side: 16 lines, 320 nodes (the car parks nose in).
 
-Choices where the paper is silent (all in :class:`TreeSettings`): the nodes sit on the fixed-angle
-part, ``node_spacing`` (0.5 m) apart, so each line's outer part is 10 m long and reaches well into
-the aisle, where the RRT arrives; the straight part is
-the shortest (in whole motions) for which the whole line is collision-free; if no straight length
-frees the whole line, the line keeps its 20 nodes on the longest free prefix (spacing shrunk to
-whole motions), and is dropped if that prefix is shorter than 20 motions. The turning side of the
-parallel and echelon strategies is the one giving more free lines. Every motion of every line is
-checked with the swept-footprint test, so every node and every way in is collision-free.
+Choices where the paper is silent (all in :class:`TreeSettings`): each line's fixed-angle part is
+``line_length`` (10 m) long with its 20 nodes evenly along it (0.5 m apart), so the outer nodes lie
+well out in the aisle, where the RRT arrives; the straight (perpendicular, echelon) or full-lock
+(parallel) transition is the shortest, in whole motions, for which the whole line is
+collision-free. Where no transition length frees the whole line (a low steering angle running into
+the far side of the aisle, say), the line is kept *incomplete*: its 20 nodes are spread over its
+longest free prefix (whole motions apart), and it is dropped only if that prefix is shorter than 20
+motions. Random choice samples only the nodes of complete lines (when there are any); incomplete
+lines stay connection targets. Their nodes end against walls, heading across the aisle, and chasing
+them cost the RRT about four times as many steps in the built-in perpendicular lot (median 3500 vs
+880 steps over 20 seeds). The turning side of the parallel and echelon strategies is the one giving
+more free lines. Every motion of every line is checked with the swept-footprint test, so every
+node and every way in is collision-free.
 """
 
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from typing import NamedTuple
 
 import numpy as np
 from numba import njit
@@ -45,7 +51,7 @@ class TreeSettings:
     """Parameters of the imagined drive-out strategies (see module docstring)."""
 
     nodes_per_line: int = 20
-    node_spacing: float = 0.5
+    line_length: float = 10.0
     steer_step_deg: float = 2.0
     max_straight: float = 8.0
     parallel_max_backup: float = 1.5
@@ -54,7 +60,7 @@ class TreeSettings:
     def __post_init__(self) -> None:
         if self.nodes_per_line < 1:
             raise ValueError(f"nodes_per_line: must be at least 1, got {self.nodes_per_line}")
-        for name in ("node_spacing", "steer_step_deg", "max_straight", "parallel_max_backup"):
+        for name in ("line_length", "steer_step_deg", "max_straight", "parallel_max_backup"):
             if not getattr(self, name) > 0:
                 raise ValueError(f"{name}: must be positive, got {getattr(self, name)!r}")
 
@@ -68,7 +74,8 @@ class Line:
     kappas: np.ndarray  # (n,)
     node_index: np.ndarray  # indices into poses of this line's tree nodes, outermost first
     steer: float  # steering angle of the fixed-angle part [rad]
-    straight_steps: int  # motions in the straight part
+    straight_steps: int  # motions in the transition (straight or full-lock) part before the fixed angle
+    complete: bool = True  # the fixed-angle part reached its full length (``line_length``)
 
 
 @dataclass(frozen=True)
@@ -91,29 +98,59 @@ class TargetTree:
             return np.zeros((0, 3))
         return np.vstack([line.poses[line.node_index] for line in self.lines])
 
-    def packed(self):
-        """Padded arrays for the compiled RRT kernel (see :mod:`parkplan.rrt`)."""
+    def packed(self) -> PackedTree:
+        """Padded arrays for the compiled RRT kernel (see :class:`PackedTree`)."""
         n_lines = len(self.lines)
         width = max(len(line.poses) for line in self.lines)
         line_poses = np.zeros((n_lines, width, 3))
         line_len = np.zeros(n_lines, dtype=np.int64)
         line_dirs = np.zeros((n_lines, max(width - 1, 1)), dtype=np.int64)
         line_kappas = np.zeros((n_lines, max(width - 1, 1)))
-        node_line, node_index = [], []
+        conn_line, conn_index, sample, layer = [], [], [], []
         for i, line in enumerate(self.lines):
             n = len(line.poses)
             line_poses[i, :n] = line.poses
             line_len[i] = n
             line_dirs[i, : n - 1] = line.directions
             line_kappas[i, : n - 1] = line.kappas
-            node_line.extend([i] * len(line.node_index))
-            node_index.extend(line.node_index.tolist())
-        node_line_a = np.array(node_line, dtype=np.int64)
-        node_index_a = np.array(node_index, dtype=np.int64)
-        nodes = line_poses[node_line_a, node_index_a]
-        node_goal = line_poses[node_line_a, line_len[node_line_a] - 1]
-        rel = _relative_goal(nodes, node_goal)
-        return line_poses, line_len, line_dirs, line_kappas, node_line_a, node_index_a, nodes, rel, node_goal
+            offset = len(conn_index)
+            stop = int(line.node_index.max()) + 1  # the fixed-angle part, up to the innermost node
+            conn_line.extend([i] * stop)
+            conn_index.extend(range(stop))
+            sample.extend(offset + line.node_index)
+            layer.extend(range(len(line.node_index)))  # node_index is outermost first
+        cl = np.array(conn_line, dtype=np.int64)
+        ci = np.array(conn_index, dtype=np.int64)
+        poses = line_poses[cl, ci]
+        goal = line_poses[cl, line_len[cl] - 1]
+        sample_a = np.array(sample, dtype=np.int64)
+        order = sample_a[np.lexsort((cl[sample_a], np.array(layer)))]
+        complete = np.array([line.complete for line in self.lines])
+        if complete.any():  # sample the nodes of complete lines only (module docstring)
+            order = order[complete[cl[order]]]
+        return PackedTree(line_poses, line_len, line_dirs, line_kappas, cl, ci, poses,
+                          _relative_goal(poses, goal), goal, order)
+
+
+class PackedTree(NamedTuple):
+    """A target tree as arrays for the compiled RRT kernel.
+
+    Connection candidates are every pose of every line's fixed-angle part (from the outermost node
+    to the innermost), so the RRT may join a line between two of its 20 nodes; random choice
+    (Algorithm 3) samples only the nodes of complete lines, in ``order``: the outermost node of
+    every line first, then the next layer in, and so on.
+    """
+
+    line_poses: np.ndarray  # (L, P, 3) poses in parking-in order, padded
+    line_len: np.ndarray  # (L,) poses per line
+    line_dirs: np.ndarray  # (L, P - 1) motion directions
+    line_kappas: np.ndarray  # (L, P - 1) motion curvatures
+    conn_line: np.ndarray  # (C,) line of each connection candidate
+    conn_index: np.ndarray  # (C,) its index on the line
+    conn_poses: np.ndarray  # (C, 3)
+    conn_rel: np.ndarray  # (C, 3) the line's parked pose in the candidate's frame
+    conn_goal: np.ndarray  # (C, 3) the line's parked pose
+    order: np.ndarray  # indices into the candidates of the tree nodes, in sampling order
 
 
 def _relative_goal(nodes: np.ndarray, goals: np.ndarray) -> np.ndarray:
@@ -163,6 +200,7 @@ def _line_from_drive_out(
     step: float,
     steer: float,
     straight_steps: int,
+    complete: bool,
 ) -> Line:
     """Reverse a drive-out (``head`` segments, then the fixed-angle arc) into a way in."""
     out_poses, out_dirs, out_kappas = _drive(start, [*head, (kappa, direction, arc_steps)], step)
@@ -175,6 +213,7 @@ def _line_from_drive_out(
         node_index=(n - node_out).astype(np.int64),
         steer=steer,
         straight_steps=straight_steps,
+        complete=complete,
     )
 
 
@@ -195,41 +234,31 @@ def _fixed_angle_lines(
     motions), then a fixed angle. Returned reversed, as ways in, with the number dropped."""
     step = vehicle.step
     s = direction * step
-    spacing = max(1, int(round(settings.node_spacing / step)))
-    arc_steps = spacing * settings.nodes_per_line
+    per = settings.nodes_per_line
+    max_arc = per * max(1, int(settings.line_length / (per * step) + 1e-9))
     bx, by, byaw = base
     n_trans = free_run(model, bx, by, byaw, transition_kappa, s, max_transition)
     lines, dropped = [], 0
     for steer in steers:
         kappa = math.tan(steer) / vehicle.wheelbase
-        best_m, best_free = 0, -1
+        frees = []
         x, y, yaw = bx, by, byaw
-        for m in range(n_trans + 1):
-            free = free_run(model, x, y, yaw, kappa, s, arc_steps)
-            if free > best_free:
-                best_m, best_free = m, free
-            if free == arc_steps:
+        for _ in range(n_trans + 1):
+            frees.append(free_run(model, x, y, yaw, kappa, s, max_arc))
+            if frees[-1] == max_arc:
                 break
             x, y, yaw = arc_step(x, y, yaw, transition_kappa, s)
-        if best_free < settings.nodes_per_line:
+        sp = max(frees) // per
+        if sp < 1:  # fewer free motions than nodes
             dropped += 1
             continue
-        sp = spacing if best_free == arc_steps else best_free // settings.nodes_per_line
+        # The shortest transition that frees the (possibly shortened) line.
+        best_m = next(m for m, f in enumerate(frees) if f >= sp * per)
+        best_free = sp * per
         segs = [*head, (transition_kappa, direction, best_m)]
-        lines.append(
-            _line_from_drive_out(
-                origin,
-                segs,
-                kappa,
-                direction,
-                sp * settings.nodes_per_line,
-                sp,
-                settings.nodes_per_line,
-                step,
-                float(steer),
-                sum(n for _, _, n in segs),
-            )
-        )
+        line = _line_from_drive_out(origin, segs, kappa, direction, sp * per, sp, per, step, float(steer),
+                                    sum(n for _, _, n in segs), best_free == max_arc)  # fmt: skip
+        lines.append(line)
     return lines, dropped
 
 

@@ -1,0 +1,156 @@
+"""Command-line interface: ``parkplan plan``, ``parkplan scenario``.
+
+Bad input ends with one line ``error: <field>: <problem>`` and exit status 2; a plan that fails
+(or fails verification) exits with status 1.
+"""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import click
+
+from parkplan.lots import BUILTIN_LOTS, builtin_scenario
+from parkplan.scenario import Scenario, ScenarioError, load_scenario
+from parkplan.vehicle import TPCAP_VEHICLE, Vehicle
+
+
+class InputError(click.ClickException):
+    """Bad input: one line on stderr, exit status 2."""
+
+    exit_code = 2
+
+    def show(self, file=None) -> None:
+        click.echo(f"error: {self.message}", err=True)
+
+
+def load_target(target: str, fmt: str | None = None, vehicle: str | None = None,
+                max_steer_deg: float | None = None) -> Scenario:
+    """A built-in lot by name, a scenario JSON file, or a TPCAP case CSV."""
+    preset = TPCAP_VEHICLE if vehicle == "tpcap" else None
+    try:
+        if target in BUILTIN_LOTS and not Path(target).exists():
+            scenario = builtin_scenario(target, preset or Vehicle())
+        else:
+            path = Path(target)
+            kind = fmt or ("tpcap" if path.suffix.lower() == ".csv" else "json")
+            if not path.exists():
+                raise ScenarioError(
+                    f"{target}: no such file (built-in scenarios: {', '.join(BUILTIN_LOTS)})"
+                )
+            if kind == "tpcap":
+                from parkplan.tpcap import tpcap_scenario
+
+                scenario = tpcap_scenario(path, preset or TPCAP_VEHICLE)
+            else:
+                scenario = load_scenario(path)
+                if preset is not None:
+                    scenario = _with_vehicle(scenario, preset)
+        if max_steer_deg is not None:
+            from dataclasses import replace
+
+            scenario = _with_vehicle(scenario, replace(scenario.vehicle, max_steer_deg=max_steer_deg))
+        return scenario
+    except (ScenarioError, ValueError) as err:
+        raise InputError(str(err)) from None
+
+
+def _with_vehicle(scenario: Scenario, vehicle: Vehicle) -> Scenario:
+    from dataclasses import replace
+
+    return replace(scenario, vehicle=vehicle)
+
+
+@click.group()
+@click.version_option(package_name="parkplan")
+def main() -> None:
+    """Plan collision-free parking manoeuvres (Feng et al., model-based RRT with imagination)."""
+
+
+@main.command()
+@click.argument("target")
+@click.option("--method", type=click.Choice(["model", "rrt"]), default="model", show_default=True,
+              help="model: target tree (imagination); rrt: basic RRT to the goal point.")
+@click.option("--stop", type=click.Choice(["paper", "early"]), default="paper", show_default=True,
+              help="paper: check after every 1000 steps; early: stop at the first connection.")
+@click.option("--seed", type=int, default=0, show_default=True, help="Random seed.")
+@click.option("--max-steps", type=click.IntRange(min=1), default=None, help="RRT step budget.")
+@click.option("--time-limit", type=click.FloatRange(min=0, min_open=True), default=None,
+              help="Time budget [s].")
+@click.option("--format", "fmt", type=click.Choice(["json", "tpcap"]), default=None,
+              help="Input format (default: by extension).")
+@click.option("--vehicle", type=click.Choice(["default", "tpcap"]), default=None, help="Vehicle preset.")
+@click.option("--max-steer-deg", type=click.FloatRange(0, 90, min_open=True, max_open=True), default=None,
+              help="Override the steering limit [deg].")
+@click.option("--out", type=click.Path(dir_okay=False), default=None, help="Write the plan as JSON.")
+@click.option("--plot", type=click.Path(dir_okay=False), default=None, help="Write a picture (PNG/SVG).")
+def plan(target, method, stop, seed, max_steps, time_limit, fmt, vehicle, max_steer_deg, out, plot) -> None:
+    """Plan, verify and summarise: TARGET is perpendicular, parallel, echelon or a scenario file."""
+    from parkplan.planner import PlannerSettings
+    from parkplan.planner import plan as run_plan
+    from parkplan.verify import verify_result
+
+    scenario = load_target(target, fmt, vehicle, max_steer_deg)
+    kw = {"method": method, "stop": stop}
+    if max_steps is not None:
+        kw["max_steps"] = max_steps
+    if time_limit is not None:
+        kw["time_limit_s"] = time_limit
+    try:
+        settings = PlannerSettings(**kw)
+        result = run_plan(scenario, settings, seed=seed)
+    except (ScenarioError, ValueError) as err:
+        raise InputError(str(err)) from None
+    check = verify_result(scenario, result, goal_tolerance_xy=settings.goal_tolerance_xy,
+                          goal_tolerance_yaw=settings.goal_tolerance_yaw) if result.path is not None else None
+    if check is not None:
+        result.stats["verified"] = check.ok
+        result.stats["min_clearance_m"] = check.min_clearance
+    _summary(scenario, result, check)
+    if out:
+        result.save(out)
+        click.echo(f"plan written to {out}")
+    if plot:
+        from parkplan.plotting import plot_plan
+
+        plot_plan(scenario, result, plot)
+        click.echo(f"picture written to {plot}")
+    if not result.success or (check is not None and not check.ok):
+        sys.exit(1)
+
+
+def _summary(scenario: Scenario, result, check) -> None:
+    st = result.stats
+    click.echo(f"scenario   {scenario.name} ({scenario.slot or 'no slot kind'})")
+    click.echo(f"method     {st.get('method')} (stop rule: {st.get('stop')})")
+    click.echo(f"status     {result.status.value}: {st.get('stop_reason', '')}")
+    click.echo(f"steps      {st.get('rrt_steps', 0)} RRT steps, {st.get('tree_nodes', 0)} tree nodes, "
+               f"target tree {st.get('target_lines', 0)} lines / {st.get('target_nodes', 0)} nodes")
+    ms = {k: 1e3 * st.get(k, 0.0) for k in ("total_time_s", "tree_time_s", "plan_time_s", "smooth_time_s")}
+    click.echo(f"time       {ms['total_time_s']:.1f} ms total (target tree {ms['tree_time_s']:.1f} ms, "
+               f"search {ms['plan_time_s']:.1f} ms, smoothing {ms['smooth_time_s']:.1f} ms)")
+    if result.path is not None:
+        p = result.path
+        rrt = int((p.source == 0).sum())
+        click.echo(f"path       {p.length:.2f} m, {p.n_steps} steps ({rrt} RRT + {p.n_steps - rrt} target "
+                   f"tree), {p.cusps} cusps, max steering change {p.max_steer_change:.3f} rad")
+    if check is not None:
+        verdict = "passed" if check.ok else "FAILED: " + "; ".join(check.violations[:3])
+        click.echo(f"verifier   {verdict} (min clearance {check.min_clearance:.3f} m, "
+                   f"end error {check.end_error_xy:.3f} m / {check.end_error_yaw:.4f} rad)")
+
+
+@main.command()
+@click.argument("name")
+@click.option("--out", type=click.Path(dir_okay=False), required=True, help="Scenario JSON to write.")
+@click.option("--vehicle", type=click.Choice(["default", "tpcap"]), default=None, help="Vehicle preset.")
+def scenario(name, out, vehicle) -> None:
+    """Write a built-in scenario (or convert a TPCAP CSV) to a scenario JSON file."""
+    sc = load_target(name, None, vehicle)
+    sc.save(out)
+    click.echo(f"scenario {sc.name} written to {out} ({len(sc.obstacles)} obstacles)")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,205 @@
+"""The imagined drive-out target trees (:mod:`parkplan.target_tree`) on the built-in lots."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from parkplan.collision import CollisionChecker
+from parkplan.lots import echelon_lot, parallel_lot, perpendicular_lot
+from parkplan.poses import compose
+from parkplan.target_tree import TargetTree, TreeSettings, build_tree, free_run, point_tree
+from parkplan.vehicle import arc_step
+
+LOTS = {"perpendicular": perpendicular_lot, "parallel": parallel_lot, "echelon": echelon_lot}
+PAPER_COUNTS = {"perpendicular": (31, 620), "parallel": (62, 1240), "echelon": (16, 320)}
+
+
+def _angle_error(a: float, b: float) -> float:
+    return abs(math.remainder(a - b, 2 * math.pi))
+
+
+@pytest.fixture(scope="module", params=list(LOTS))
+def built(request):
+    """(scenario, checker, tree) for one built-in lot."""
+    scenario = LOTS[request.param]()
+    checker = CollisionChecker(scenario.obstacles, scenario.vehicle, scenario.bounds)
+    tree = build_tree(scenario.slot, checker.model, scenario.vehicle, scenario.parked_poses())
+    return scenario, checker, tree
+
+
+def test_paper_counts(built) -> None:
+    scenario, _, tree = built
+    n_lines, n_nodes = PAPER_COUNTS[scenario.slot]
+    assert tree.kind == scenario.slot
+    assert (len(tree.lines), tree.n_nodes, tree.dropped) == (n_lines, n_nodes, 0)
+    assert tree.nodes().shape == (n_nodes, 3)
+    assert all(len(line.node_index) == 20 for line in tree.lines)
+    if scenario.slot == "parallel":
+        assert scenario.either_facing
+
+
+def test_fixed_angles_cover_the_paper_range(built) -> None:
+    scenario, _, tree = built
+    steers = sorted(round(math.degrees(line.steer)) for line in tree.lines)
+    if scenario.slot == "perpendicular":
+        assert steers == list(range(-30, 31, 2))
+    elif scenario.slot == "parallel":
+        assert steers == sorted(2 * list(range(-30, 31, 2)))
+    else:
+        assert sorted(abs(a) for a in steers) == list(range(0, 31, 2))
+        assert len({math.copysign(1, line.steer) for line in tree.lines if line.steer != 0}) == 1
+
+
+def test_every_line_ends_parked(built) -> None:
+    scenario, _, tree = built
+    parked = scenario.parked_poses()
+    for line in tree.lines:
+        end = line.poses[-1]
+        assert any(
+            np.allclose(end[:2], p[:2], atol=1e-12) and _angle_error(end[2], p[2]) < 1e-12 for p in parked
+        )
+    if scenario.either_facing:
+        ends = {
+            int(np.argmin(np.linalg.norm(parked[:, :2] - line.poses[-1, :2], axis=1))) for line in tree.lines
+        }
+        assert ends == {0, 1}  # lines into both facings
+
+
+def test_consecutive_poses_are_one_exact_motion(built) -> None:
+    scenario, _, tree = built
+    step = scenario.vehicle.step
+    max_kappa = scenario.vehicle.max_curvature
+    for line in tree.lines:
+        n = len(line.poses) - 1
+        assert line.directions.shape == (n,) and line.kappas.shape == (n,)
+        assert set(np.unique(line.directions)) <= {-1, 1}
+        assert np.all(np.abs(line.kappas) <= max_kappa * (1 + 1e-12))
+        for i in range(n):
+            nx, ny, nyaw = arc_step(*line.poses[i], line.kappas[i], line.directions[i] * step)
+            assert abs(nx - line.poses[i + 1, 0]) < 1e-9 and abs(ny - line.poses[i + 1, 1]) < 1e-9
+            assert _angle_error(nyaw, line.poses[i + 1, 2]) < 1e-9
+
+
+def test_every_motion_is_collision_free(built) -> None:
+    scenario, checker, tree = built
+    wheelbase = scenario.vehicle.wheelbase
+    assert checker.pose_free(tree.nodes()).all()
+    for line in tree.lines:
+        for pose, kappa, direction in zip(line.poses[:-1], line.kappas, line.directions, strict=True):
+            assert checker.motion_free(pose, math.atan(kappa * wheelbase), int(direction))
+
+
+def test_directions_follow_the_strategy(built) -> None:
+    scenario, _, tree = built
+    for line in tree.lines:
+        d = line.directions
+        if scenario.slot == "perpendicular":
+            assert np.all(d == -1)  # reversed in
+        elif scenario.slot == "echelon":
+            assert np.all(d == 1)  # nose in
+        else:
+            assert np.count_nonzero(d[1:] != d[:-1]) == 1
+
+
+def test_nodes_sit_on_the_fixed_angle_part(built) -> None:
+    scenario, _, tree = built
+    for line in tree.lines:
+        idx = line.node_index
+        spacing = np.diff(idx)
+        assert idx[0] == 0 and np.all(spacing == spacing[0]) and spacing[0] >= 1
+        # Drive-in order: the fixed-angle part comes first and holds every node.
+        n_arc = len(line.poses) - 1 - line.straight_steps
+        assert idx[-1] + spacing[0] == n_arc
+        np.testing.assert_allclose(line.kappas[:n_arc], math.tan(line.steer) / scenario.vehicle.wheelbase)
+
+
+@pytest.mark.parametrize(
+    ("kind", "kwargs"),
+    [("perpendicular", {}), ("echelon", {}), ("perpendicular", {"aisle_width": 4.0})],
+    ids=["perpendicular", "echelon", "perpendicular-narrow-aisle"],
+)
+def test_straight_part_is_as_short_as_possible(kind: str, kwargs: dict) -> None:
+    """With one straight motion fewer, the same fixed-angle part would not be collision-free.
+
+    The narrow aisle leaves no line its full length, so the lines take the shrunk-spacing branch.
+    """
+    scenario = LOTS[kind](**kwargs)
+    checker = CollisionChecker(scenario.obstacles, scenario.vehicle, scenario.bounds)
+    tree = build_tree(kind, checker.model, scenario.vehicle, scenario.parked_poses())
+    step = scenario.vehicle.step
+    checked = 0
+    for line in tree.lines:
+        m = line.straight_steps
+        out = line.poses[::-1]  # drive-out order: goal, straight part, fixed angle
+        n_arc = len(line.poses) - 1 - m
+        np.testing.assert_array_equal(line.kappas[n_arc:], 0.0)
+        kappa = math.tan(line.steer) / scenario.vehicle.wheelbase
+        s = -int(line.directions[0]) * step
+        assert free_run(checker.model, *out[m], kappa, s, n_arc) == n_arc
+        if m > 0:
+            shorter = free_run(checker.model, *out[m - 1], kappa, s, n_arc)
+            assert shorter < n_arc, (math.degrees(line.steer), m, n_arc, shorter)
+            checked += 1
+    assert checked > 0
+
+
+def test_packed_arrays_are_consistent(built) -> None:
+    _, _, tree = built
+    packed = tree.packed()
+    for i, line in enumerate(tree.lines):
+        n = len(line.poses)
+        assert packed.line_len[i] == n
+        np.testing.assert_array_equal(packed.line_poses[i, :n], line.poses)
+        np.testing.assert_array_equal(packed.line_dirs[i, : n - 1], line.directions)
+        np.testing.assert_array_equal(packed.line_kappas[i, : n - 1], line.kappas)
+    np.testing.assert_array_equal(packed.conn_poses, packed.line_poses[packed.conn_line, packed.conn_index])
+    # rel composes every candidate onto its line's parked pose.
+    for pose, rel, goal, li in zip(
+        packed.conn_poses, packed.conn_rel, packed.conn_goal, packed.conn_line, strict=True
+    ):
+        np.testing.assert_array_equal(goal, tree.lines[li].poses[-1])
+        gx, gy, gyaw = compose(*pose, *rel)
+        assert abs(gx - goal[0]) < 1e-9 and abs(gy - goal[1]) < 1e-9 and _angle_error(gyaw, goal[2]) < 1e-12
+    # The sampling order visits each node of every complete line once, outermost layer first.
+    order = packed.order
+    sampled = [line for line in tree.lines if line.complete] or list(tree.lines)
+    assert len(order) == len(sampled) * 20 == len(np.unique(order))
+    expected = {tuple(p) for line in sampled for p in line.poses[line.node_index]}
+    assert {tuple(p) for p in packed.conn_poses[order]} == expected
+    first_layer = packed.conn_index[order[: len(sampled)]]
+    np.testing.assert_array_equal(first_layer, [line.node_index[0] for line in sampled])
+    assert any(line.complete for line in tree.lines)
+
+
+def test_settings_change_the_tree() -> None:
+    scenario = perpendicular_lot()
+    checker = CollisionChecker(scenario.obstacles, scenario.vehicle, scenario.bounds)
+    settings = TreeSettings(nodes_per_line=10, steer_step_deg=5.0)
+    tree = build_tree("perpendicular", checker.model, scenario.vehicle, scenario.goal, settings)
+    assert len(tree.lines) + tree.dropped == 13
+    assert all(len(line.node_index) == 10 for line in tree.lines)
+    with pytest.raises(ValueError, match="steer_step_deg"):
+        TreeSettings(steer_step_deg=0.0)
+    with pytest.raises(ValueError, match="nodes_per_line"):
+        TreeSettings(nodes_per_line=0)
+
+
+def test_build_tree_rejects_bad_input() -> None:
+    scenario = perpendicular_lot()
+    checker = CollisionChecker(scenario.obstacles, scenario.vehicle, scenario.bounds)
+    with pytest.raises(ValueError, match="slot"):
+        build_tree("diagonal", checker.model, scenario.vehicle, scenario.goal)
+    blocked = scenario.goal + np.array([2.6, 0.0, 0.0])  # inside the neighbouring car
+    with pytest.raises(ValueError, match="goal"):
+        build_tree("perpendicular", checker.model, scenario.vehicle, blocked)
+
+
+def test_point_tree_is_the_goal_alone() -> None:
+    goal = np.array([1.0, 2.0, 0.5])
+    tree = point_tree(goal)
+    assert isinstance(tree, TargetTree) and tree.n_nodes == 1
+    np.testing.assert_array_equal(tree.nodes(), [goal])
+    np.testing.assert_allclose(tree.packed().conn_rel, [[0.0, 0.0, 0.0]], atol=1e-15)
