@@ -9,11 +9,12 @@ import pytest
 
 from parkplan.collision import CollisionChecker, motion_free
 from parkplan.poses import pose_distance
-from parkplan.pursuit import point_pursuit, pursue, steering_grid, within
+from parkplan.pursuit import motions, point_pursuit, pursue, steering_grid, within
 from parkplan.vehicle import Vehicle, arc_step
 
 VEHICLE = Vehicle()
 KAPPAS = steering_grid(VEHICLE, math.radians(1.0))
+MOTIONS = motions(VEHICLE, math.radians(1.0))
 
 
 def _candidates(start: np.ndarray, target: np.ndarray, allow_reverse: bool = True):
@@ -90,7 +91,7 @@ def test_free_space_pursuit_minimises_papers_distance(seed: int, allow_reverse: 
     for _ in range(10):
         start, target = _random_query(rng)
         ok, nx, ny, nyaw, direction, k = point_pursuit(
-            model, KAPPAS, VEHICLE.step, *start, *target, allow_reverse
+            model, MOTIONS, *start, *target, allow_reverse
         )
         assert ok
         assert direction in ((1, -1) if allow_reverse else (1,))
@@ -120,7 +121,7 @@ def test_blocked_pursuit_takes_nearest_free_angle(seed: int) -> None:
     for _ in range(30):
         start, target, checker, direction, best = _blocking_case(rng)
         assert not checker.motion_free(start, math.atan(KAPPAS[best] * VEHICLE.wheelbase), direction)
-        ok, nx, ny, nyaw, d, k = point_pursuit(checker.model, KAPPAS, VEHICLE.step, *start, *target, True)
+        ok, nx, ny, nyaw, d, k = point_pursuit(checker.model, MOTIONS, *start, *target, True)
         want_ok, want_dir, want_k = _expected(checker, start, target)
         assert (ok, d, k) == (want_ok, want_dir, want_k)
         if ok:
@@ -140,7 +141,7 @@ def test_pursuit_fails_when_every_angle_in_best_direction_collides() -> None:
     wall = np.array([[3.73, -3.0], [4.0, -3.0], [4.0, 3.0], [3.73, 3.0]])
     checker = CollisionChecker([wall], VEHICLE)
     start, target = np.array([0.0, 0.0, 0.0]), np.array([2.0, 0.0, 0.0])
-    ok, nx, ny, nyaw, d, _ = point_pursuit(checker.model, KAPPAS, VEHICLE.step, *start, *target, True)
+    ok, nx, ny, nyaw, d, _ = point_pursuit(checker.model, MOTIONS, *start, *target, True)
     assert not ok and d == 1
     assert (nx, ny, nyaw) == (0.0, 0.0, 0.0)
     assert not any(checker.motion_free(start, math.atan(kp * VEHICLE.wheelbase), 1) for kp in KAPPAS)
@@ -153,7 +154,7 @@ def test_pursue_arrives_one_metre_away(target: tuple[float, float, float]) -> No
     start, goal = np.array([0.0, 0.0, 0.0]), np.array(target)
     identity = np.zeros(3)
     reached, poses, dirs, ks = pursue(
-        model, KAPPAS, VEHICLE.step, start, goal, 50, identity, goal, 0.02, 0.02
+        model, MOTIONS, start, goal, 50, identity, goal, 0.02, 0.02
     )
     assert reached
     assert len(poses) == len(dirs) + 1 == len(ks) + 1
@@ -172,7 +173,7 @@ def test_pursue_stops_when_blocked() -> None:
     model = CollisionChecker([wall], VEHICLE).model
     start, goal = np.array([0.0, 0.0, 0.0]), np.array([3.0, 0.0, 0.0])
     reached, poses, dirs, _ = pursue(
-        model, KAPPAS, VEHICLE.step, start, goal, 100, np.zeros(3), goal, 0.02, 0.02
+        model, MOTIONS, start, goal, 100, np.zeros(3), goal, 0.02, 0.02
     )
     assert not reached
     assert 1 <= len(dirs) <= 10  # it drives up to the wall (0.5 m) and then finds no free motion ahead

@@ -30,7 +30,7 @@ import numpy as np
 
 from parkplan.collision import CollisionChecker
 from parkplan.poses import compose, inverse
-from parkplan.pursuit import steering_grid
+from parkplan.pursuit import motions
 from parkplan.result import SOURCE_RRT, SOURCE_TREE, Path, PlanResult, SearchTree, Status
 from parkplan.rrt import Tree, grow
 from parkplan.scenario import Scenario
@@ -167,7 +167,7 @@ def plan(
 
 def _search(scenario, s: PlannerSettings, model, target: TargetTree, rng, stats: dict) -> PlanResult:
     v = scenario.vehicle
-    kappas = steering_grid(v, s.steer_resolution)
+    mo = motions(v, s.steer_resolution)
     pk = target.packed()
     tree = Tree(scenario.start, s.max_steps + 1)
     xmin, xmax, ymin, ymax = sampling_region(scenario, s.region_pad)
@@ -182,7 +182,7 @@ def _search(scenario, s: PlannerSettings, model, target: TargetTree, rng, stats:
         u = rng.random(n)
         samples = lo + (hi - lo) * rng.random((n, s.sample_tries, 3))
         tree.count, ptr, ran = grow(
-            model, kappas, v.step, tree.nodes, tree.parent, tree.direction, tree.k, tree.cost,
+            model, mo, tree.nodes, tree.parent, tree.direction, tree.k, tree.cost,
             tree.count, pk.conn_poses, pk.conn_rel, pk.conn_goal, pk.order, ptr,
             s.goal_tolerance_xy, s.goal_tolerance_yaw, pk.line_poses, pk.line_len, pk.line_dirs,
             pk.line_kappas, pk.conn_line, pk.conn_index, u, samples, s.target_bias,
@@ -206,38 +206,35 @@ def _search(scenario, s: PlannerSettings, model, target: TargetTree, rng, stats:
     idx = tree.branch(leaf)
     rrt_poses = tree.nodes[idx]
     rrt_dirs = tree.direction[idx[1:]]
-    rrt_kap = kappas[tree.k[idx[1:]]]
+    rrt_kap = mo.kappa[tree.k[idx[1:]]]
     line, at = int(pk.conn_line[j]), int(pk.conn_index[j])
     stats["connected_line"] = line
     stats["connected_index"] = at
     tm = time.perf_counter()
-    path = _join(v, model, rrt_poses, rrt_dirs, rrt_kap, target, line, at)
-    unsmoothed = None
+    poses, dirs, kap, source = _join(rrt_poses, rrt_dirs, rrt_kap, target, line, at)
+    path = unsmoothed = _path(v, poses, dirs, kap, source)
     if s.smooth and len(rrt_dirs) > 1:
-        curv = np.tan(path.steering) / v.wheelbase
-        sp, sd, sk, n_rrt = smooth(
-            model,
-            kappas,
-            v.step,
-            path.poses,
-            path.directions,
-            curv,
-            len(rrt_dirs),
-            target.lines[line].poses[-1],
-            s.goal_tolerance_xy,
-            s.goal_tolerance_yaw,
-        )
-        source = np.concatenate((np.full(n_rrt, SOURCE_RRT), path.source[len(rrt_dirs) :]))
-        path, unsmoothed = Path(sp, sd, np.arctan(sk * v.wheelbase), source.astype(np.int64)), path
+        goal = target.lines[line].poses[-1]
+        sp, sd, sk, n_rrt = smooth(model, mo, poses, dirs, kap, len(rrt_dirs), goal, s.goal_tolerance_xy,
+                                   s.goal_tolerance_yaw)  # fmt: skip
+        path = _path(v, sp, sd, sk, np.concatenate((np.full(n_rrt, SOURCE_RRT), source[len(rrt_dirs) :])))
+    else:
+        unsmoothed = None
     stats["smooth_time_s"] = time.perf_counter() - tm
     stats["total_time_s"] = time.perf_counter() - stats.pop("_t0")
     return PlanResult(Status.SUCCESS, path, stats, search, target, unsmoothed)
 
 
-def _join(v, model, poses, dirs, kap, target: TargetTree, line: int, node: int) -> Path:
+def _path(v, poses, dirs, kap, source) -> Path:
+    steering = np.arctan(kap * v.wheelbase)
+    return Path(poses=poses, directions=dirs, steering=steering, source=source.astype(np.int64))
+
+
+def _join(poses, dirs, kap, target: TargetTree, line: int, node: int):
     """RRT part plus the target line's remainder moved rigidly to start at the RRT part's last pose.
 
     The growth kernel checked that remainder for collision when it accepted the connection.
+    Returns poses, directions, curvatures and the source of each motion.
     """
     ln = target.lines[line]
     a = poses[-1]
@@ -247,9 +244,4 @@ def _join(v, model, poses, dirs, kap, target: TargetTree, line: int, node: int) 
     all_dirs = np.concatenate((dirs, ln.directions[node:])).astype(np.int64)
     all_kap = np.concatenate((kap, ln.kappas[node:]))
     source = np.concatenate((np.full(len(dirs), SOURCE_RRT), np.full(len(ln.directions) - node, SOURCE_TREE)))
-    return Path(
-        poses=np.vstack((poses, tail)),
-        directions=all_dirs,
-        steering=np.arctan(all_kap * v.wheelbase),
-        source=source.astype(np.int64),
-    )
+    return np.vstack((poses, tail)), all_dirs, all_kap, source

@@ -24,9 +24,23 @@ def wrap(angle: float) -> float:
 
 
 @njit(cache=True)
+def angle_diff(a: float, b: float) -> float:
+    """a - b wrapped to (-pi, pi], for angles already in (-pi, pi] (one branch, no division)."""
+    d = a - b
+    if d > math.pi:
+        return d - TWO_PI
+    if d <= -math.pi:
+        return d + TWO_PI
+    return d
+
+
+@njit(cache=True)
 def pose_distance(ax: float, ay: float, ayaw: float, bx: float, by: float, byaw: float) -> float:
-    """The paper's distance d = dx^2 + dy^2 + dyaw^2 (Eq. 6), dyaw wrapped to (-pi, pi]."""
-    dyaw = wrap(ayaw - byaw)
+    """The paper's distance d = dx^2 + dy^2 + dyaw^2 (Eq. 6), dyaw wrapped to (-pi, pi].
+
+    Both headings must already be wrapped (every pose in parkplan is).
+    """
+    dyaw = angle_diff(ayaw, byaw)
     return (ax - bx) ** 2 + (ay - by) ** 2 + dyaw * dyaw
 
 

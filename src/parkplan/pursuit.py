@@ -14,12 +14,37 @@ The steering grid is a choice (the paper does not give one): 1 deg by default
 
 from __future__ import annotations
 
+import math
+from typing import NamedTuple
+
 import numpy as np
 from numba import njit
 
 from parkplan.collision import CollisionModel, motion_free
-from parkplan.poses import compose, pose_distance, wrap
+from parkplan.poses import angle_diff, compose, pose_distance, wrap
 from parkplan.vehicle import Vehicle, arc_step
+
+
+class Motions(NamedTuple):
+    """Point pursuit's candidate motions: the steering grid and each motion's end in the start frame.
+
+    A forward motion k ends at (lx[k], ly[k], dyaw[k]) in the frame of its start; the reverse one
+    at (-lx[k], ly[k], -dyaw[k]). Precomputing these saves two sines per candidate and call; the
+    chosen motion itself is always propagated with :func:`parkplan.vehicle.arc_step`.
+    """
+
+    kappa: np.ndarray  # (K,) curvatures, -max..max
+    lx: np.ndarray
+    ly: np.ndarray
+    dyaw: np.ndarray
+    step: float
+
+
+def motions(vehicle: Vehicle, resolution: float) -> Motions:
+    """The candidate motions of point pursuit for ``vehicle`` on a ``resolution`` [rad] grid."""
+    kappa = steering_grid(vehicle, resolution)
+    ends = np.array([arc_step(0.0, 0.0, 0.0, k, vehicle.step) for k in kappa])
+    return Motions(kappa, ends[:, 0].copy(), ends[:, 1].copy(), ends[:, 2].copy(), float(vehicle.step))
 
 
 def steering_grid(vehicle: Vehicle, resolution: float) -> np.ndarray:
@@ -37,8 +62,7 @@ def steering_grid(vehicle: Vehicle, resolution: float) -> np.ndarray:
 @njit(cache=True)
 def point_pursuit(
     model: CollisionModel,
-    kappas: np.ndarray,
-    step: float,
+    mo: Motions,
     x: float,
     y: float,
     yaw: float,
@@ -60,22 +84,30 @@ def point_pursuit(
     k : int
         Index of the steering angle in ``kappas``.
     """
+    kappas = mo.kappa
     nk = kappas.shape[0]
     best_d = np.inf
     best_k = -1
     best_dir = 1
+    c = math.cos(yaw)
+    sn = math.sin(yaw)
+    # The target in the start frame: candidate ends are then table lookups.
+    dx = tx - x
+    dy = ty - y
+    qx = c * dx + sn * dy
+    qy = -sn * dx + c * dy
+    qyaw = angle_diff(tyaw, yaw)
     for direction in (1, -1):
         if direction == -1 and not allow_reverse:
             break
-        s = direction * step
         for k in range(nk):
-            ex, ey, eyaw = arc_step(x, y, yaw, kappas[k], s)
-            d = pose_distance(ex, ey, eyaw, tx, ty, tyaw)
+            dyaw = angle_diff(qyaw, direction * mo.dyaw[k])
+            d = (qx - direction * mo.lx[k]) ** 2 + (qy - mo.ly[k]) ** 2 + dyaw * dyaw
             if d < best_d:
                 best_d = d
                 best_k = k
                 best_dir = direction
-    s = best_dir * step
+    s = best_dir * mo.step
     if motion_free(model, x, y, yaw, kappas[best_k], s):
         ex, ey, eyaw = arc_step(x, y, yaw, kappas[best_k], s)
         return True, ex, ey, eyaw, best_dir, best_k
@@ -111,8 +143,7 @@ def within(x: float, y: float, yaw: float, tx: float, ty: float, tyaw: float, to
 @njit(cache=True)
 def pursue(
     model: CollisionModel,
-    kappas: np.ndarray,
-    step: float,
+    mo: Motions,
     start: np.ndarray,
     target: np.ndarray,
     max_steps: int,
@@ -135,7 +166,7 @@ def pursue(
         Visited poses, ``start`` first.
     directions : (n,) int array
     ks : (n,) int array
-        Steering indices into ``kappas``.
+        Steering indices into ``mo.kappa``.
     """
     poses = np.empty((max_steps + 1, 3))
     dirs = np.empty(max_steps, dtype=np.int64)
@@ -143,9 +174,7 @@ def pursue(
     poses[0] = start
     x, y, yaw = start[0], start[1], start[2]
     for i in range(max_steps):
-        ok, x, y, yaw, d, k = point_pursuit(
-            model, kappas, step, x, y, yaw, target[0], target[1], target[2], True
-        )
+        ok, x, y, yaw, d, k = point_pursuit(model, mo, x, y, yaw, target[0], target[1], target[2], True)
         if not ok:
             return False, poses[: i + 1], dirs[:i], ks[:i]
         poses[i + 1, 0] = x

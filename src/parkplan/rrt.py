@@ -30,8 +30,8 @@ import numpy as np
 from numba import njit
 
 from parkplan.collision import CollisionModel, motion_free, pose_free
-from parkplan.poses import compose, inverse, pose_distance, wrap
-from parkplan.pursuit import point_pursuit, within
+from parkplan.poses import angle_diff, compose, inverse, pose_distance
+from parkplan.pursuit import Motions, point_pursuit, within
 
 
 class Tree:
@@ -84,8 +84,7 @@ def tail_free(
 @njit(cache=True)
 def grow(
     model: CollisionModel,
-    kappas: np.ndarray,
-    step: float,
+    mo: Motions,
     nodes: np.ndarray,
     parent: np.ndarray,
     edge_dir: np.ndarray,
@@ -144,9 +143,8 @@ def grow(
             if d < nd:
                 nd = d
                 nn = i
-        ok, ax, ay, ayaw, dr, k = point_pursuit(
-            model, kappas, step, nodes[nn, 0], nodes[nn, 1], nodes[nn, 2], px, py, pyaw, True
-        )
+        nx, ny, nyaw = nodes[nn, 0], nodes[nn, 1], nodes[nn, 2]
+        ok, ax, ay, ayaw, dr, k = point_pursuit(model, mo, nx, ny, nyaw, px, py, pyaw, True)
         if not ok or count >= nodes.shape[0]:
             continue
         nodes[count, 0] = ax
@@ -155,11 +153,11 @@ def grow(
         parent[count] = nn
         edge_dir[count] = dr
         edge_k[count] = k
-        cost[count] = cost[nn] + step
+        cost[count] = cost[nn] + mo.step
         ca = math.cos(ayaw)
         sa = math.sin(ayaw)
         for j in range(n_targets):
-            if abs(wrap(ayaw - targets[j, 2])) > tol_yaw:
+            if abs(angle_diff(ayaw, targets[j, 2])) > tol_yaw:
                 continue
             fx = ax + ca * rel[j, 0] - sa * rel[j, 1]
             fy = ay + sa * rel[j, 0] + ca * rel[j, 1]
@@ -169,12 +167,12 @@ def grow(
             ):
                 continue
             line = node_line[j]
-            total = cost[count] + (line_len[line] - 1 - node_index[j]) * step
+            total = cost[count] + (line_len[line] - 1 - node_index[j]) * mo.step
             if best[0] >= 0 and total >= best[2]:
                 continue
             if tail_free(
                 model,
-                step,
+                mo.step,
                 ax,
                 ay,
                 ayaw,

@@ -24,7 +24,7 @@ from numba import njit
 
 from parkplan.collision import CollisionModel, motion_free
 from parkplan.poses import compose, inverse
-from parkplan.pursuit import pursue
+from parkplan.pursuit import Motions, pursue
 from parkplan.vehicle import arc_step
 
 
@@ -55,18 +55,73 @@ def _replay(start: np.ndarray, dirs: np.ndarray, kap: np.ndarray, step: float) -
     return poses
 
 
+@njit(cache=True)
 def _rest_transforms(poses: np.ndarray) -> np.ndarray:
     """For each pose j, the path's end in pose j's frame: pose_j^-1 * end."""
     out = np.empty_like(poses)
-    for j, p in enumerate(poses):
-        out[j] = compose(*inverse(*p), *poses[-1])
+    ex, ey, eyaw = poses[-1, 0], poses[-1, 1], poses[-1, 2]
+    for j in range(poses.shape[0]):
+        ix, iy, iyaw = inverse(poses[j, 0], poses[j, 1], poses[j, 2])
+        out[j, 0], out[j, 1], out[j, 2] = compose(ix, iy, iyaw, ex, ey, eyaw)
     return out
+
+
+@njit(cache=True)
+def _smooth_kernel(
+    model: CollisionModel,
+    mo: Motions,
+    poses: np.ndarray,
+    directions: np.ndarray,
+    curvatures: np.ndarray,
+    n_smooth: int,
+    goal: np.ndarray,
+    tol_xy: float,
+    tol_yaw: float,
+):
+    """Algorithm 4 over pieces [i, j) in depth-first, left-to-right order, with an explicit stack."""
+    step = mo.step
+    rels = _rest_transforms(poses)
+    out_p = np.empty((n_smooth + 1, 3))
+    out_d = np.empty(n_smooth, dtype=np.int64)
+    out_k = np.empty(n_smooth)
+    out_p[0] = poses[0]
+    m = 0  # motions written so far
+    stack = np.empty((2 * n_smooth + 2, 2), dtype=np.int64)
+    stack[0, 0] = 0
+    stack[0, 1] = n_smooth
+    top = 1
+    while top > 0:
+        top -= 1
+        i, j = stack[top, 0], stack[top, 1]
+        n = j - i
+        if n == 0:
+            continue
+        if n > 1:
+            reached, p, d, k = pursue(model, mo, out_p[m], poses[j], n, rels[j], goal, tol_xy, tol_yaw)
+            if reached and _rest_free(model, p[-1], directions[j:], curvatures[j:], step):
+                for q in range(d.shape[0]):
+                    out_p[m + 1 + q] = p[q + 1]
+                    out_d[m + q] = d[q]
+                    out_k[m + q] = mo.kappa[k[q]]
+                m += d.shape[0]
+                continue
+            mid = (i + j) // 2
+            stack[top, 0], stack[top, 1] = mid, j  # second half after the first
+            stack[top + 1, 0], stack[top + 1, 1] = i, mid
+            top += 2
+            continue
+        # One original motion, replayed: free by the invariant (module docstring).
+        x, y, yaw = arc_step(out_p[m, 0], out_p[m, 1], out_p[m, 2], curvatures[i], directions[i] * step)
+        out_p[m + 1, 0], out_p[m + 1, 1], out_p[m + 1, 2] = x, y, yaw
+        out_d[m] = directions[i]
+        out_k[m] = curvatures[i]
+        m += 1
+    return out_p[: m + 1], out_d[:m], out_k[:m]
 
 
 def smooth(
     model: CollisionModel,
-    kappas: np.ndarray,
-    step: float,
+    mo: Motions,
     poses: np.ndarray,
     directions: np.ndarray,
     curvatures: np.ndarray,
@@ -81,10 +136,8 @@ def smooth(
     ----------
     model : CollisionModel
         Collision model of the scenario.
-    kappas : (K,) array
-        Point pursuit's steering grid, as curvatures.
-    step : float
-        Motion length [m].
+    mo : Motions
+        Point pursuit's candidate motions (:func:`parkplan.pursuit.motions`).
     poses : (n + 1, 3) array
         The whole path; its end is within tolerance of ``goal``.
     directions, curvatures : (n,) arrays
@@ -101,40 +154,17 @@ def smooth(
     poses, directions, curvatures, n_smoothed
         The new path and how many of its motions come from the smoothed part.
     """
-    rels = _rest_transforms(poses)
-    out_poses: list[np.ndarray] = [poses[:1]]
-    out_dirs: list[np.ndarray] = []
-    out_kap: list[np.ndarray] = []
-
-    def piece(i: int, j: int, start: np.ndarray) -> np.ndarray:
-        n = j - i
-        if n == 0:
-            return start
-        if n > 1:
-            reached, p, d, k = pursue(model, kappas, step, start, poses[j], n, rels[j], goal, tol_xy, tol_yaw)
-            if reached and _rest_free(model, p[-1], directions[j:], curvatures[j:], step):
-                out_poses.append(p[1:])
-                out_dirs.append(d)
-                out_kap.append(kappas[k])
-                return p[-1]
-            mid = (i + j) // 2
-            return piece(mid, j, piece(i, mid, start))
-        # One original motion, replayed: free by the invariant (module docstring).
-        p = _replay(start, directions[i:j], curvatures[i:j], step)
-        out_poses.append(p[1:])
-        out_dirs.append(directions[i:j])
-        out_kap.append(curvatures[i:j])
-        return p[-1]
-
-    end = piece(0, n_smooth, poses[0])
-    n_smoothed = int(sum(len(d) for d in out_dirs))
-    rest = _replay(end, directions[n_smooth:], curvatures[n_smooth:], step)
-    out_poses.append(rest[1:])
-    out_dirs.append(directions[n_smooth:])
-    out_kap.append(curvatures[n_smooth:])
+    poses = np.ascontiguousarray(poses, dtype=float)
+    directions = np.ascontiguousarray(directions, dtype=np.int64)
+    curvatures = np.ascontiguousarray(curvatures, dtype=float)
+    goal = np.asarray(goal, dtype=float)
+    head_p, head_d, head_k = _smooth_kernel(
+        model, mo, poses, directions, curvatures, int(n_smooth), goal, tol_xy, tol_yaw
+    )
+    rest = _replay(head_p[-1], directions[n_smooth:], curvatures[n_smooth:], mo.step)
     return (
-        np.vstack(out_poses),
-        np.concatenate(out_dirs).astype(np.int64),
-        np.concatenate(out_kap),
-        n_smoothed,
+        np.vstack((head_p, rest[1:])),
+        np.concatenate((head_d, directions[n_smooth:])),
+        np.concatenate((head_k, curvatures[n_smooth:])),
+        len(head_d),
     )

@@ -1,0 +1,91 @@
+"""Micro-benchmarks of parkplan's hot functions: calls per second, warm (numba compiled).
+
+Run: ``python benchmarks/micro.py`` (prints one line per function). Inputs are seeded poses over
+the built-in perpendicular lot, so about a third of them are in collision.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+
+import numpy as np
+from numba import njit
+
+from parkplan.collision import CollisionChecker, motion_free, pose_free
+from parkplan.lots import perpendicular_lot
+from parkplan.planner import PlannerSettings, plan
+from parkplan.pursuit import motions, point_pursuit
+from parkplan.target_tree import build_tree
+
+
+@njit(cache=True)
+def _loop_pose_free(model, poses):
+    n = 0
+    for i in range(poses.shape[0]):
+        n += pose_free(model, poses[i, 0], poses[i, 1], poses[i, 2])
+    return n
+
+
+@njit(cache=True)
+def _loop_motion_free(model, poses, kappa):
+    n = 0
+    for i in range(poses.shape[0]):
+        n += motion_free(model, poses[i, 0], poses[i, 1], poses[i, 2], kappa, 0.1)
+    return n
+
+
+@njit(cache=True)
+def _loop_pursuit(model, kappas, starts, targets):
+    n = 0
+    for i in range(starts.shape[0]):
+        ok, _, _, _, _, _ = point_pursuit(
+            model, kappas, starts[i, 0], starts[i, 1], starts[i, 2],
+            targets[i, 0], targets[i, 1], targets[i, 2], True,
+        )  # fmt: skip
+        n += ok
+    return n
+
+
+def _rate(fn, *args, calls: int, repeat: int = 3) -> float:
+    fn(*args)  # compile / warm
+    best = math.inf
+    for _ in range(repeat):
+        t = time.perf_counter()
+        fn(*args)
+        best = min(best, time.perf_counter() - t)
+    return calls / best
+
+
+def main() -> None:
+    sc = perpendicular_lot()
+    checker = CollisionChecker(sc.obstacles, sc.vehicle, sc.bounds, 0.0, 0.05)
+    model = checker.model
+    rng = np.random.default_rng(0)
+    n = 20_000
+    x0, x1, y0, y1 = sc.bounds
+    poses = np.column_stack((rng.uniform(x0, x1, n), rng.uniform(y0, y1, n), rng.uniform(-np.pi, np.pi, n)))
+    free = poses[checker.pose_free(poses)]
+    kappas = motions(sc.vehicle, math.radians(1.0))
+    targets = free[rng.permutation(len(free))]
+    rates = {
+        "pose_free": _rate(_loop_pose_free, model, poses, calls=n),
+        "motion_free (free)": _rate(_loop_motion_free, model, free, 0.2, calls=len(free)),
+        "point_pursuit": _rate(_loop_pursuit, model, kappas, free, targets, calls=len(free)),
+    }
+    for name, rate in rates.items():
+        print(f"{name:20s} {rate:12,.0f} calls/s")
+    t = time.perf_counter()
+    for _ in range(5):
+        build_tree("perpendicular", model, sc.vehicle, sc.goal)
+    print(f"build_tree (perp.)   {5 / (time.perf_counter() - t):12,.1f} calls/s")
+    for stop in ("paper", "early"):
+        plan(sc, PlannerSettings(stop=stop), seed=0)
+        t = time.perf_counter()
+        for seed in range(10):
+            plan(sc, PlannerSettings(stop=stop), seed=seed)
+        print(f"plan perp. ({stop:5s})  {10 / (time.perf_counter() - t):12,.1f} calls/s")
+
+
+if __name__ == "__main__":
+    main()
