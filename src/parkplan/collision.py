@@ -10,6 +10,14 @@ Broad phase. A uniform grid over the obstacles lists, per cell, the edges and po
 bounding boxes overlap it, so a query only looks at the few edges near the car; a lot with a
 thousand obstacles costs about what one with ten does.
 
+Quick accept. A distance field (a grid of lower bounds on the distance from any point of a cell
+to the nearest obstacle) lets most queries away from obstacles finish with five look-ups: the
+rectangle is covered by five discs along its axis, and if every disc centre's clearance exceeds
+the disc radius the rectangle is free. The bound is conservative (cells touched by an obstacle
+count as occupied; the Euclidean distance transform of the occupancy is reduced by one cell
+diagonal and by the distance to the edge of the grid), so the quick test never calls a colliding
+pose free; otherwise the exact test decides.
+
 Motions. :func:`motion_free` covers the whole swept footprint of one arc. It samples the arc so
 that no point of the body moves more than ``resolution`` metres between samples, and tests each
 sample with the rectangle grown by half that travel: a point that moves at most ``r`` between two
@@ -51,6 +59,8 @@ class CollisionModel(NamedTuple):
     bounds: np.ndarray  # (4,) xmin, xmax, ymin, ymax; +-inf where absent
     body: np.ndarray  # (4,) rear extent, front extent, half width, safety margin
     resolution: float  # largest travel of any body point between two motion samples [m]
+    clear: np.ndarray  # (ny, nx) lower bound on the obstacle distance of any point of each cell
+    clear_grid: np.ndarray  # (3,) origin x, origin y, cell size of ``clear``
 
 
 def _cell_lists(boxes: np.ndarray, origin: np.ndarray, cell: float, shape: tuple[int, int]):
@@ -132,6 +142,7 @@ def build_model(
     body = np.array(
         [vehicle.rear_overhang, vehicle.length - vehicle.rear_overhang, 0.5 * vehicle.width, margin]
     )
+    clear, clear_grid = _clearance_field(edges, verts, poly_start, b, polys)
     return CollisionModel(
         edges=np.ascontiguousarray(edges),
         verts=np.ascontiguousarray(verts),
@@ -146,7 +157,101 @@ def build_model(
         bounds=b,
         body=body,
         resolution=float(resolution),
+        clear=clear,
+        clear_grid=clear_grid,
     )
+
+
+#: Cell edge of the clearance field [m], and the most cells it may have.
+CLEAR_CELL = 0.1
+MAX_CLEAR_CELLS = 1 << 22
+#: Discs covering the body rectangle in the quick accept test.
+N_DISCS = 5
+
+
+def _clearance_field(edges, verts, poly_start, bounds, polys) -> tuple[np.ndarray, np.ndarray]:
+    """The conservative clearance grid of the quick accept test (module docstring)."""
+    from scipy.ndimage import distance_transform_edt
+
+    if len(polys) == 0:
+        return np.zeros((0, 0)), np.zeros(3)
+    lo = verts.min(axis=0) - 10.0
+    hi = verts.max(axis=0) + 10.0
+    if np.all(np.isfinite(bounds)):  # only the region the car may enter matters
+        lo = np.maximum(lo, [bounds[0] - 1.0, bounds[2] - 1.0])
+        hi = np.minimum(hi, [bounds[1] + 1.0, bounds[3] + 1.0])
+    if np.any(hi <= lo):
+        return np.zeros((0, 0)), np.zeros(3)
+    extent = hi - lo
+    h = max(CLEAR_CELL, math.sqrt(extent[0] * extent[1] / MAX_CLEAR_CELLS))
+    nx, ny = int(math.ceil(extent[0] / h)), int(math.ceil(extent[1] / h))
+    occ = _occupancy(edges, verts, poly_start, lo[0], lo[1], h, nx, ny)
+    # No occupied cell: every obstacle lies beyond the grid (handled by the edge term below).
+    dist = distance_transform_edt(~occ) * h - math.sqrt(2.0) * h if occ.any() else np.full((ny, nx), np.inf)
+    # Obstacles beyond the grid are at least as far as the grid's edge.
+    cx = np.arange(nx) + 0.5
+    cy = np.arange(ny) + 0.5
+    to_edge_x = np.minimum(cx, nx - cx) * h
+    to_edge_y = np.minimum(cy, ny - cy) * h
+    edge = np.minimum(to_edge_x[None, :], to_edge_y[:, None]) - h / math.sqrt(2.0)
+    clear = np.maximum(np.minimum(dist, edge), 0.0)
+    clear[occ] = 0.0
+    return np.ascontiguousarray(clear), np.array([lo[0], lo[1], h])
+
+
+@njit(cache=True)
+def _occupancy(edges, verts, poly_start, x0, y0, h, nx, ny) -> np.ndarray:
+    """Cells whose square meets an obstacle: crossed by an edge, or with the centre inside."""
+    occ = np.zeros((ny, nx), dtype=np.bool_)
+    half = 0.5 * h
+    for e in range(edges.shape[0]):
+        ax, ay, bx, by = edges[e, 0], edges[e, 1], edges[e, 2], edges[e, 3]
+        i0 = max(0, int(math.floor((min(ax, bx) - x0) / h)))
+        i1 = min(nx - 1, int(math.floor((max(ax, bx) - x0) / h)))
+        j0 = max(0, int(math.floor((min(ay, by) - y0) / h)))
+        j1 = min(ny - 1, int(math.floor((max(ay, by) - y0) / h)))
+        for j in range(j0, j1 + 1):
+            cy = y0 + (j + 0.5) * h
+            for i in range(i0, i1 + 1):
+                cx = x0 + (i + 0.5) * h
+                if _segment_hits_box(ax - cx, ay - cy, bx - cx, by - cy, half, half):
+                    occ[j, i] = True
+    for p in range(poly_start.shape[0] - 1):
+        a, b = poly_start[p], poly_start[p + 1]
+        xs = verts[a:b, 0]
+        ys = verts[a:b, 1]
+        i0 = max(0, int(math.floor((xs.min() - x0) / h)))
+        i1 = min(nx - 1, int(math.floor((xs.max() - x0) / h)))
+        j0 = max(0, int(math.floor((ys.min() - y0) / h)))
+        j1 = min(ny - 1, int(math.floor((ys.max() - y0) / h)))
+        for j in range(j0, j1 + 1):
+            cy = y0 + (j + 0.5) * h
+            for i in range(i0, i1 + 1):
+                if not occ[j, i] and _point_in_polygon(verts, a, b, x0 + (i + 0.5) * h, cy):
+                    occ[j, i] = True
+    return occ
+
+
+@njit(cache=True)
+def _quick_free(
+    model: CollisionModel, x: float, y: float, c: float, s: float, rear: float, front: float, b: float
+) -> bool:
+    """Do the clearance field's discs prove the rectangle free? (module docstring)."""
+    clear = model.clear
+    if clear.shape[0] == 0:
+        return False
+    length = front + rear
+    piece = length / N_DISCS
+    r = math.sqrt((0.5 * piece) ** 2 + b * b)
+    x0, y0, h = model.clear_grid[0], model.clear_grid[1], model.clear_grid[2]
+    ny, nx = clear.shape
+    for k in range(N_DISCS):
+        t = -rear + (k + 0.5) * piece
+        i = int(math.floor((x + c * t - x0) / h))
+        j = int(math.floor((y + s * t - y0) / h))
+        if i < 0 or i >= nx or j < 0 or j >= ny or clear[j, i] <= r:
+            return False
+    return True
 
 
 @njit(cache=True)
@@ -216,6 +321,8 @@ def rect_collides(model: CollisionModel, x: float, y: float, yaw: float, grow: f
     bd = model.bounds
     if cx - ex < bd[0] or cx + ex > bd[1] or cy - ey < bd[2] or cy + ey > bd[3]:
         return True
+    if _quick_free(model, x, y, c, s, rear, front, b):
+        return False
     gx0 = model.grid[0]
     gy0 = model.grid[1]
     cell = model.grid[2]

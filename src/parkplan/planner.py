@@ -96,13 +96,92 @@ def _fail(status: Status, stats: dict, **kw) -> PlanResult:
     return PlanResult(status=status, path=None, stats=stats, **kw)
 
 
+class ParkingPlanner:
+    """A prepared parking problem: collision model and target tree, built once, planned many times.
+
+    Building the target tree (the imagination of Algorithm 5) depends only on the scenario and the
+    settings, so a user who plans the same problem with many seeds (benchmarks, data generation)
+    builds it once here and calls :meth:`plan` per seed.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        World, car, start and goal. ``method="model"`` needs ``scenario.slot``.
+    settings : PlannerSettings, optional
+        Method, stopping rule, budgets and tolerances.
+    checker : CollisionChecker, optional
+        Reuse a checker built for this scenario (same margin and resolution).
+
+    Examples
+    --------
+    >>> from parkplan.lots import echelon_lot
+    >>> planner = ParkingPlanner(echelon_lot())
+    >>> [planner.plan(seed).status.value for seed in range(2)]
+    ['success', 'success']
+    """
+
+    def __init__(
+        self,
+        scenario: Scenario,
+        settings: PlannerSettings | None = None,
+        checker: CollisionChecker | None = None,
+    ) -> None:
+        t0 = time.perf_counter()
+        s = self.settings = settings or PlannerSettings()
+        self.scenario = scenario
+        v = scenario.vehicle
+        if s.method == "model" and scenario.slot is None:
+            raise ValueError(
+                "slot: the model-based method needs the slot kind (perpendicular, parallel, echelon)"
+            )
+        self.checker = checker or CollisionChecker(
+            scenario.obstacles, v, scenario.bounds, s.safety_margin, s.collision_resolution
+        )
+        self.invalid: tuple[Status, str] | None = None
+        self.target: TargetTree | None = None
+        self.stats: dict = {"method": s.method, "stop": s.stop}
+        parked = scenario.parked_poses()
+        if not self.checker.pose_free(scenario.start)[0]:
+            self.invalid = (Status.INVALID_START, "the start pose is in collision or outside the bounds")
+        elif not all(self.checker.pose_free(parked)):
+            self.invalid = (Status.INVALID_GOAL, "the goal pose is in collision or outside the bounds")
+        else:
+            tt = time.perf_counter()
+            model = self.checker.model
+            tree = build_tree(scenario.slot, model, v, parked, s.tree) if s.method == "model" else None
+            self.target = tree or point_tree(scenario.goal)
+            self.stats.update(
+                tree_time_s=time.perf_counter() - tt, target_lines=len(self.target.lines),
+                target_nodes=self.target.n_nodes, target_lines_dropped=self.target.dropped,
+            )  # fmt: skip
+            if self.target.n_nodes == 0:
+                reason = "no drive-out line of the target tree is collision-free"
+                self.invalid = (Status.EMPTY_TARGET_TREE, reason)
+            else:
+                self.packed = self.target.packed()
+                self.motions = motions(v, s.steer_resolution)
+        self.stats["prepare_time_s"] = time.perf_counter() - t0
+
+    def plan(self, seed: int | np.random.Generator | None = None) -> PlanResult:
+        """Grow the RRT, join it to the target tree and smooth it (Algorithm 5).
+
+        ``stats["total_time_s"]`` counts this call only; ``prepare_time_s`` (collision model and
+        target tree) is the one-time cost of the constructor.
+        """
+        stats = dict(self.stats, _t0=time.perf_counter(), rrt_steps=0, tree_nodes=1)
+        if self.invalid is not None:
+            stats["stop_reason"] = self.invalid[1]
+            return _fail(self.invalid[0], stats, target_tree=self.target)
+        return _search(self, _rng(seed), stats)
+
+
 def plan(
     scenario: Scenario,
     settings: PlannerSettings | None = None,
     seed: int | np.random.Generator | None = None,
     checker: CollisionChecker | None = None,
 ) -> PlanResult:
-    """Plan a parking manoeuvre for ``scenario``.
+    """Plan a parking manoeuvre for ``scenario`` (Algorithm 5, or Algorithm 2 with ``method="rrt"``).
 
     Parameters
     ----------
@@ -119,8 +198,9 @@ def plan(
     -------
     PlanResult
         ``stats`` holds ``method``, ``stop``, ``rrt_steps``, ``tree_nodes`` (RRT), ``target_lines``,
-        ``target_nodes``, ``tree_time_s``, ``plan_time_s`` (search), ``smooth_time_s``,
-        ``total_time_s`` and ``stop_reason``.
+        ``target_nodes``, ``prepare_time_s`` (collision model and target tree), ``tree_time_s``
+        (target tree), ``plan_time_s`` (search), ``smooth_time_s``, ``total_time_s`` (all of it)
+        and ``stop_reason``.
 
     Examples
     --------
@@ -129,46 +209,17 @@ def plan(
     >>> result.status.value
     'success'
     """
-    s = settings or PlannerSettings()
-    t0 = time.perf_counter()
-    stats: dict = {"_t0": t0, "method": s.method, "stop": s.stop, "rrt_steps": 0, "tree_nodes": 1}
-    v = scenario.vehicle
-    if checker is None:
-        checker = CollisionChecker(
-            scenario.obstacles, v, scenario.bounds, s.safety_margin, s.collision_resolution
-        )
-    model = checker.model
-    if not checker.pose_free(scenario.start)[0]:
-        stats["stop_reason"] = "the start pose is in collision or outside the bounds"
-        return _fail(Status.INVALID_START, stats)
-    parked = scenario.parked_poses()
-    if not all(checker.pose_free(parked)):
-        stats["stop_reason"] = "the goal pose is in collision or outside the bounds"
-        return _fail(Status.INVALID_GOAL, stats)
-    tt = time.perf_counter()
-    if s.method == "model":
-        if scenario.slot is None:
-            raise ValueError(
-                "slot: the model-based method needs the slot kind (perpendicular, parallel, echelon)"
-            )
-        target = build_tree(scenario.slot, model, v, parked, s.tree)
-    else:
-        target = point_tree(scenario.goal)
-    stats["tree_time_s"] = time.perf_counter() - tt
-    stats["target_lines"] = len(target.lines)
-    stats["target_nodes"] = target.n_nodes
-    stats["target_lines_dropped"] = target.dropped
-    if target.n_nodes == 0:
-        stats["stop_reason"] = "no drive-out line of the target tree is collision-free"
-        return _fail(Status.EMPTY_TARGET_TREE, stats, target_tree=target)
-    result = _search(scenario, s, model, target, _rng(seed), stats)
+    planner = ParkingPlanner(scenario, settings, checker)
+    result = planner.plan(seed)
+    result.stats["total_time_s"] += planner.stats["prepare_time_s"]
     return result
 
 
-def _search(scenario, s: PlannerSettings, model, target: TargetTree, rng, stats: dict) -> PlanResult:
+def _search(planner: ParkingPlanner, rng, stats: dict) -> PlanResult:
+    """The RRT search, backtracking, join and smoothing of one plan."""
+    scenario, s, model = planner.scenario, planner.settings, planner.checker.model
+    target, pk, mo = planner.target, planner.packed, planner.motions
     v = scenario.vehicle
-    mo = motions(v, s.steer_resolution)
-    pk = target.packed()
     tree = Tree(scenario.start, s.max_steps + 1)
     xmin, xmax, ymin, ymax = sampling_region(scenario, s.region_pad)
     lo = np.array([xmin, ymin, -math.pi])
@@ -193,7 +244,7 @@ def _search(scenario, s: PlannerSettings, model, target: TargetTree, rng, stats:
             status, reason = Status.SUCCESS, "connected to the target tree"
         elif steps >= s.max_steps:
             status, reason = Status.STEP_BUDGET_EXHAUSTED, f"no connection within {s.max_steps} steps"
-        elif time.perf_counter() - stats["_t0"] > s.time_limit_s:
+        elif time.perf_counter() - ts > s.time_limit_s:
             status, reason = Status.TIME_BUDGET_EXHAUSTED, f"no connection within {s.time_limit_s:g} s"
     stats["plan_time_s"] = time.perf_counter() - ts
     stats["rrt_steps"] = steps

@@ -174,6 +174,59 @@ def free_run(
     return n_max
 
 
+@njit(cache=True)
+def _run_at_least(model, x, y, yaw, kappa, s, need: int) -> int:
+    """free_run up to ``need`` motions, checking motion ``need - 1`` first (it usually fails)."""
+    px, py, pyaw = x, y, yaw
+    for _ in range(need - 1):
+        px, py, pyaw = arc_step(px, py, pyaw, kappa, s)
+    if not motion_free(model, px, py, pyaw, kappa, s):
+        return 0
+    return free_run(model, x, y, yaw, kappa, s, need)
+
+
+@njit(cache=True)
+def shortest_transition(
+    model: CollisionModel,
+    x: float,
+    y: float,
+    yaw: float,
+    t_kappa: float,
+    kappa: float,
+    s: float,
+    n_trans: int,
+    max_arc: int,
+    per: int,
+):
+    """The shortest transition m (0..n_trans) after which the fixed-angle run is longest.
+
+    Exactly what trying every m would give: the first m whose run is full (``max_arc``); failing
+    that, the longest run M over all m, rounded down to whole node spacings T = (M // per) * per,
+    and the first m whose run reaches T. A run only matters if it beats the best so far, so each m
+    first checks the one motion that would beat it, which usually collides and ends the work for m.
+
+    Returns (m, run length), or (-1, best) if no run reaches ``per`` motions.
+    """
+    best = 0
+    px, py, pyaw = x, y, yaw
+    for m in range(n_trans + 1):
+        run = _run_at_least(model, px, py, pyaw, kappa, s, best + 1)
+        if run == best + 1:
+            best = free_run(model, px, py, pyaw, kappa, s, max_arc)
+            if best == max_arc:
+                return m, best
+        px, py, pyaw = arc_step(px, py, pyaw, t_kappa, s)
+    need = (best // per) * per
+    if need < per:
+        return -1, best
+    px, py, pyaw = x, y, yaw
+    for m in range(n_trans + 1):
+        if _run_at_least(model, px, py, pyaw, kappa, s, need) == need:
+            return m, need
+        px, py, pyaw = arc_step(px, py, pyaw, t_kappa, s)
+    return -1, best
+
+
 def _drive(start: np.ndarray, segments: list[tuple[float, int, int]], step: float):
     """Drive-out poses and motions for segments (kappa, direction, motions)."""
     poses = [np.asarray(start, dtype=float)]
@@ -241,20 +294,12 @@ def _fixed_angle_lines(
     lines, dropped = [], 0
     for steer in steers:
         kappa = math.tan(steer) / vehicle.wheelbase
-        frees = []
-        x, y, yaw = bx, by, byaw
-        for _ in range(n_trans + 1):
-            frees.append(free_run(model, x, y, yaw, kappa, s, max_arc))
-            if frees[-1] == max_arc:
-                break
-            x, y, yaw = arc_step(x, y, yaw, transition_kappa, s)
-        sp = max(frees) // per
-        if sp < 1:  # fewer free motions than nodes
+        best_m, best_free = shortest_transition(model, bx, by, byaw, transition_kappa, kappa, s, n_trans,
+                                                max_arc, per)  # fmt: skip
+        if best_m < 0:  # fewer free motions than nodes
             dropped += 1
             continue
-        # The shortest transition that frees the (possibly shortened) line.
-        best_m = next(m for m, f in enumerate(frees) if f >= sp * per)
-        best_free = sp * per
+        sp = best_free // per
         segs = [*head, (transition_kappa, direction, best_m)]
         line = _line_from_drive_out(origin, segs, kappa, direction, sp * per, sp, per, step, float(steer),
                                     sum(n for _, _, n in segs), best_free == max_arc)  # fmt: skip
