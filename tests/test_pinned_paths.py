@@ -1,7 +1,9 @@
-"""Same seed, same path: a few seeds' results pinned before the fast core (issue 4).
+"""Same seed, same path: a few seeds' results pinned (issue 4: the fast core must not change them).
 
-The speed-ups must not change what the planner computes. These values were recorded with the
-first, unoptimised implementation; a change here means the planner's decisions changed.
+The RRT step counts were recorded with the first, unoptimised implementation and have held
+through every speed-up since. The paths were re-recorded once, when smoothing changed on purpose
+to the paper's strict reading ("while new_path is shorter than path") and stopped accepting
+shortcuts that add a direction change; the raw (unsmoothed) path pins the search itself.
 """
 
 from __future__ import annotations
@@ -12,26 +14,28 @@ from parkplan.lots import builtin_scenario
 from parkplan.planner import PlannerSettings, plan
 
 PINNED = [
-    # scenario, stop rule, seed, RRT steps, path steps, sum of all pose coordinates
-    ("perpendicular", "paper", 0, 1000, 205, 266.135256),
-    ("perpendicular", "paper", 1, 1000, 207, 327.306993),
-    ("perpendicular", "early", 0, 236, 205, 266.135256),
-    ("perpendicular", "early", 1, 201, 207, 327.306993),
-    ("parallel", "paper", 0, 1000, 241, 704.335086),
-    ("parallel", "paper", 1, 1000, 220, 607.647693),
-    ("parallel", "early", 0, 287, 257, 868.341334),
-    ("parallel", "early", 1, 235, 220, 607.647693),
-    ("echelon", "paper", 0, 1000, 109, -273.222197),
-    ("echelon", "paper", 1, 1000, 109, -274.50365),
-    ("echelon", "early", 0, 49, 110, -275.303086),
-    ("echelon", "early", 1, 27, 109, -274.50365),
+    # scenario, stop rule, seed, RRT steps, raw path steps, raw pose sum, smoothed steps, smoothed pose sum
+    ("perpendicular", "paper", 0, 1000, 205, 260.113466, 205, 260.113466),
+    ("perpendicular", "paper", 1, 1000, 209, 344.171603, 207, 338.560566),
+    ("perpendicular", "early", 0, 236, 205, 260.113466, 205, 260.113466),
+    ("perpendicular", "early", 1, 201, 209, 344.171603, 207, 338.560566),
+    ("parallel", "paper", 0, 1000, 241, 702.431713, 241, 702.431713),
+    ("parallel", "paper", 1, 1000, 223, 602.756219, 220, 607.647693),
+    ("parallel", "early", 0, 287, 259, 878.546549, 259, 878.546549),
+    ("parallel", "early", 1, 235, 223, 602.756219, 220, 607.647693),
+    ("echelon", "paper", 0, 1000, 109, -276.247634, 109, -276.247634),
+    ("echelon", "paper", 1, 1000, 109, -276.163092, 109, -276.163092),
+    ("echelon", "early", 0, 49, 110, -276.978533, 110, -276.978533),
+    ("echelon", "early", 1, 27, 109, -276.163092, 109, -276.163092),
 ]
 
 
-@pytest.mark.parametrize(("name", "stop", "seed", "steps", "n_steps", "pose_sum"), PINNED)
-def test_pinned_path(name, stop, seed, steps, n_steps, pose_sum):
+@pytest.mark.parametrize(("name", "stop", "seed", "steps", "raw_n", "raw_sum", "n_steps", "pose_sum"), PINNED)
+def test_pinned_path(name, stop, seed, steps, raw_n, raw_sum, n_steps, pose_sum):
     r = plan(builtin_scenario(name), PlannerSettings(stop=stop), seed=seed)
     assert r.success
     assert r.stats["rrt_steps"] == steps
+    assert r.unsmoothed.n_steps == raw_n
+    assert float(r.unsmoothed.poses.sum()) == pytest.approx(raw_sum, abs=1e-5)
     assert r.path.n_steps == n_steps
     assert float(r.path.poses.sum()) == pytest.approx(pose_sum, abs=1e-5)

@@ -387,11 +387,13 @@ def motion_free(model: CollisionModel, x: float, y: float, yaw: float, kappa: fl
     travel = body_travel(model, kappa, s)
     n = max(1, int(math.ceil(travel / model.resolution - 1e-12)))
     grow = model.body[3] + 0.5 * travel / n
+    # The end is likeliest to collide: test it first, then the start and the samples between.
+    ex, ey, eyaw = arc_step(x, y, yaw, kappa, s)
+    if rect_collides(model, ex, ey, eyaw, grow) or rect_collides(model, x, y, yaw, grow):
+        return False
     ds = s / n
     px, py, pyaw = x, y, yaw
-    if rect_collides(model, px, py, pyaw, grow):
-        return False
-    for _ in range(n):
+    for _ in range(n - 1):
         px, py, pyaw = arc_step(px, py, pyaw, kappa, ds)
         if rect_collides(model, px, py, pyaw, grow):
             return False

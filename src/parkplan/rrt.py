@@ -124,7 +124,8 @@ def grow(
     steps : int
         Steps run.
     """
-    n_targets = targets.shape[0]
+    yaw_order = np.argsort(targets[:, 2])
+    yaw_sorted = targets[yaw_order, 2].copy()
     for it in range(u_choice.shape[0]):
         if u_choice[it] < bias:
             j = order[ptr]
@@ -156,38 +157,44 @@ def grow(
         cost[count] = cost[nn] + mo.step
         ca = math.cos(ayaw)
         sa = math.sin(ayaw)
-        for j in range(n_targets):
-            if abs(angle_diff(ayaw, targets[j, 2])) > tol_yaw:
-                continue
-            fx = ax + ca * rel[j, 0] - sa * rel[j, 1]
-            fy = ay + sa * rel[j, 0] + ca * rel[j, 1]
-            fyaw = ayaw + rel[j, 2]
-            if not within(
-                fx, fy, fyaw, target_goal[j, 0], target_goal[j, 1], target_goal[j, 2], tol_xy, tol_yaw
-            ):
-                continue
-            line = node_line[j]
-            total = cost[count] + (line_len[line] - 1 - node_index[j]) * mo.step
-            if best[0] >= 0 and total >= best[2]:
-                continue
-            if tail_free(
-                model,
-                mo.step,
-                ax,
-                ay,
-                ayaw,
-                targets[j, 0],
-                targets[j, 1],
-                targets[j, 2],
-                line_poses[line],
-                line_dirs[line],
-                line_kappas[line],
-                node_index[j],
-                line_len[line],
-            ):
-                best[0] = count
-                best[1] = j
-                best[2] = total
+        # Only candidates whose heading is within tol_yaw can connect (module docstring): scan the
+        # window of the yaw-sorted candidates, in two pieces where it wraps round +-pi.
+        lo = ayaw - tol_yaw
+        hi = ayaw + tol_yaw
+        for piece in range(2):
+            if piece == 0:
+                a = max(lo, -math.pi)
+                b = min(hi, math.pi)
+            elif lo < -math.pi:
+                a, b = lo + 2.0 * math.pi, math.pi
+            elif hi > math.pi:
+                a, b = -math.pi, hi - 2.0 * math.pi
+            else:
+                break
+            start = np.searchsorted(yaw_sorted, a, side="left")
+            stop = np.searchsorted(yaw_sorted, b, side="right")
+            for q in range(start, stop):
+                j = yaw_order[q]
+                if abs(angle_diff(ayaw, targets[j, 2])) > tol_yaw:
+                    continue
+                fx = ax + ca * rel[j, 0] - sa * rel[j, 1]
+                fy = ay + sa * rel[j, 0] + ca * rel[j, 1]
+                fyaw = ayaw + rel[j, 2]
+                g = target_goal[j]
+                if not within(fx, fy, fyaw, g[0], g[1], g[2], tol_xy, tol_yaw):
+                    continue
+                line = node_line[j]
+                total = cost[count] + (line_len[line] - 1 - node_index[j]) * mo.step
+                # Keep the cheapest connection; on a tie the earlier node, then the lower index.
+                worse = total > best[2] or (total == best[2] and (best[0] < count or j > best[1]))
+                if best[0] >= 0 and worse:
+                    continue
+                t = targets[j]
+                if tail_free(model, mo.step, ax, ay, ayaw, t[0], t[1], t[2], line_poses[line],
+                             line_dirs[line], line_kappas[line], node_index[j], line_len[line]):  # fmt: skip
+                    best[0] = count
+                    best[1] = j
+                    best[2] = total
         count += 1
         if early and best[0] >= 0:
             return count, ptr, it + 1

@@ -1,8 +1,11 @@
 """Smoothing under kinematic constraints (paper Algorithm 4): divide and conquer with point pursuit.
 
-For a path of n motions, chain point pursuit from its first pose towards its last for at most n
-motions. If the chain arrives (within ``tol_xy`` / ``tol_yaw``), the chain replaces the path, which
-is then no longer than before; otherwise split at the middle pose, smooth the halves, and join.
+For a path of n motions, chain point pursuit from its first pose towards its last for fewer than n
+motions ("while new_path is shorter than path"). If the chain arrives (within ``tol_xy`` /
+``tol_yaw``) with no more direction changes than the piece it replaces (greedy pursuit may
+choose to reverse; a shortcut that adds a cusp is not smoother), the chain replaces the path,
+which is then shorter than before; otherwise split at the middle pose, smooth the halves, and
+join. A single motion is kept as it is.
 Every motion comes from point pursuit (or is an original motion), each checked for collision, so
 the result is drivable by construction, unlike a spline or Bezier fit.
 
@@ -56,6 +59,15 @@ def _replay(start: np.ndarray, dirs: np.ndarray, kap: np.ndarray, step: float) -
 
 
 @njit(cache=True)
+def _cusps(directions: np.ndarray) -> int:
+    """Direction changes within a run of motions."""
+    n = 0
+    for i in range(1, directions.shape[0]):
+        n += directions[i] != directions[i - 1]
+    return n
+
+
+@njit(cache=True)
 def _rest_transforms(poses: np.ndarray) -> np.ndarray:
     """For each pose j, the path's end in pose j's frame: pose_j^-1 * end."""
     out = np.empty_like(poses)
@@ -97,8 +109,9 @@ def _smooth_kernel(
         if n == 0:
             continue
         if n > 1:
-            reached, p, d, k = pursue(model, mo, out_p[m], poses[j], n, rels[j], goal, tol_xy, tol_yaw)
-            if reached and _rest_free(model, p[-1], directions[j:], curvatures[j:], step):
+            reached, p, d, k = pursue(model, mo, out_p[m], poses[j], n - 1, rels[j], goal, tol_xy, tol_yaw)
+            fewer = _cusps(d) <= _cusps(directions[i:j])
+            if reached and fewer and _rest_free(model, p[-1], directions[j:], curvatures[j:], step):
                 for q in range(d.shape[0]):
                     out_p[m + 1 + q] = p[q + 1]
                     out_d[m + q] = d[q]
