@@ -84,8 +84,16 @@ def point_pursuit(
     k : int
         Index of the steering angle in ``kappas``.
     """
-    kappas = mo.kappa
-    nk = kappas.shape[0]
+    best_dir, best_k = best_candidate(mo, x, y, yaw, tx, ty, tyaw, allow_reverse)
+    return resolve(model, mo, x, y, yaw, tx, ty, tyaw, best_dir, best_k)
+
+
+@njit(cache=True)
+def best_candidate(
+    mo: Motions, x: float, y: float, yaw: float, tx: float, ty: float, tyaw: float, allow_reverse: bool
+):
+    """Direction and steering index of the candidate motion whose end is closest to the target."""
+    nk = mo.kappa.shape[0]
     best_d = np.inf
     best_k = -1
     best_dir = 1
@@ -107,6 +115,25 @@ def point_pursuit(
                 best_d = d
                 best_k = k
                 best_dir = direction
+    return best_dir, best_k
+
+
+@njit(cache=True)
+def resolve(
+    model: CollisionModel,
+    mo: Motions,
+    x: float,
+    y: float,
+    yaw: float,
+    tx: float,
+    ty: float,
+    tyaw: float,
+    best_dir: int,
+    best_k: int,
+):
+    """The collision part of Algorithm 1: the best motion, or the nearest free smaller / larger angle."""
+    kappas = mo.kappa
+    nk = kappas.shape[0]
     s = best_dir * mo.step
     if motion_free(model, x, y, yaw, kappas[best_k], s):
         ex, ey, eyaw = arc_step(x, y, yaw, kappas[best_k], s)

@@ -7,6 +7,8 @@ Each step: random choice (Algorithm 3) picks, with probability ``bias`` (the pap
 target-tree node in a fixed cyclic order, otherwise a uniformly random collision-free pose of the
 sampling region; the nearest tree node N under d = dx^2 + dy^2 + dyaw^2 is found by a linear scan;
 point pursuit (Algorithm 1) moves N one step towards the sample; the end pose A joins the tree.
+When every angle in the chosen direction collides, the node is remembered as blocked in that
+direction, so the next sample that picks it fails at once, as the full scan would.
 
 Connection. The lines of the target tree are fixed motion sequences, so replaying line l's motions
 from any pose A (instead of from its node T) ends exactly at A * (T^-1 * goal_l). A new node A
@@ -31,7 +33,7 @@ from numba import njit
 
 from parkplan.collision import CollisionModel, motion_free, pose_free
 from parkplan.poses import angle_diff, compose, inverse, pose_distance
-from parkplan.pursuit import Motions, point_pursuit, within
+from parkplan.pursuit import Motions, best_candidate, resolve, within
 
 
 class Tree:
@@ -81,6 +83,94 @@ def tail_free(
     return True
 
 
+#: Edge of the nearest-neighbour grid cells [m], and the tree size from which the grid is used.
+NN_CELL = 0.5
+NN_LINEAR = 256
+
+
+@njit(cache=True)
+def _cell(grid: np.ndarray, x: float, y: float) -> int:
+    nx = int(grid[3])
+    ny = int(grid[4])
+    i = min(max(int(math.floor((x - grid[0]) / grid[2])), 0), nx - 1)
+    j = min(max(int(math.floor((y - grid[1]) / grid[2])), 0), ny - 1)
+    return j * nx + i
+
+
+@njit(cache=True)
+def _insert(head: np.ndarray, nxt: np.ndarray, grid: np.ndarray, node: int, x: float, y: float) -> None:
+    c = _cell(grid, x, y)
+    nxt[node] = head[c]
+    head[c] = node
+
+
+@njit(cache=True)
+def _build_grid(nodes: np.ndarray, count: int, targets: np.ndarray, samples: np.ndarray):
+    """A uniform grid (linked lists per cell) over everything the search can query or insert."""
+    xmin = min(nodes[:count, 0].min(), targets[:, 0].min(), samples[:, :, 0].min())
+    xmax = max(nodes[:count, 0].max(), targets[:, 0].max(), samples[:, :, 0].max())
+    ymin = min(nodes[:count, 1].min(), targets[:, 1].min(), samples[:, :, 1].min())
+    ymax = max(nodes[:count, 1].max(), targets[:, 1].max(), samples[:, :, 1].max())
+    cell = max(NN_CELL, math.sqrt((xmax - xmin + 1.0) * (ymax - ymin + 1.0) / 65536.0))
+    nx = int((xmax - xmin) / cell) + 1
+    ny = int((ymax - ymin) / cell) + 1
+    grid = np.array([xmin, ymin, cell, nx, ny])
+    head = np.full(nx * ny, -1, dtype=np.int64)
+    nxt = np.full(nodes.shape[0], -1, dtype=np.int64)
+    for i in range(count):
+        _insert(head, nxt, grid, i, nodes[i, 0], nodes[i, 1])
+    return head, nxt, grid
+
+
+@njit(cache=True)
+def nearest(
+    nodes: np.ndarray, count: int, head: np.ndarray, nxt: np.ndarray, grid: np.ndarray,
+    px: float, py: float, pyaw: float,
+) -> int:  # fmt: skip
+    """Index of the tree node nearest to (px, py, pyaw) under the paper's distance d.
+
+    Exactly the linear scan's answer (the lowest index among equal distances). Small trees are
+    scanned; larger ones are searched ring by ring in the grid around the query's cell, stopping
+    once a ring's nearest possible point is farther (in x, y alone) than the best node so far, so
+    the time per query does not grow with the tree.
+    """
+    best = np.inf
+    bi = 0
+    if count <= NN_LINEAR:
+        for i in range(count):
+            d = pose_distance(nodes[i, 0], nodes[i, 1], nodes[i, 2], px, py, pyaw)
+            if d < best:
+                best = d
+                bi = i
+        return bi
+    nx = int(grid[3])
+    ny = int(grid[4])
+    cell = grid[2]
+    c = _cell(grid, px, py)
+    ci = c % nx
+    cj = c // nx
+    for r in range(max(nx, ny) + 1):
+        if r > 0:
+            gap = (r - 1) * cell
+            if gap * gap > best:
+                break
+        for j in range(max(cj - r, 0), min(cj + r, ny - 1) + 1):
+            # Ring r: whole rows at its top and bottom, two cells in the rows between.
+            step = 1 if (j == cj - r or j == cj + r) else 2 * r
+            i = ci - r
+            while i <= ci + r:
+                if 0 <= i < nx:
+                    n = head[j * nx + i]
+                    while n >= 0:
+                        d = pose_distance(nodes[n, 0], nodes[n, 1], nodes[n, 2], px, py, pyaw)
+                        if d < best or (d == best and n < bi):
+                            best = d
+                            bi = n
+                        n = nxt[n]
+                i += step
+    return bi
+
+
 @njit(cache=True)
 def grow(
     model: CollisionModel,
@@ -126,6 +216,8 @@ def grow(
     """
     yaw_order = np.argsort(targets[:, 2])
     yaw_sorted = targets[yaw_order, 2].copy()
+    head, nxt, grid = _build_grid(nodes, count, targets, samples)
+    blocked = np.zeros((nodes.shape[0], 2), dtype=np.bool_)
     for it in range(u_choice.shape[0]):
         if u_choice[it] < bias:
             j = order[ptr]
@@ -137,20 +229,22 @@ def grow(
                 px, py, pyaw = samples[it, m, 0], samples[it, m, 1], samples[it, m, 2]
                 if pose_free(model, px, py, pyaw):
                     break
-        nn = 0
-        nd = np.inf
-        for i in range(count):
-            d = pose_distance(nodes[i, 0], nodes[i, 1], nodes[i, 2], px, py, pyaw)
-            if d < nd:
-                nd = d
-                nn = i
+        nn = nearest(nodes, count, head, nxt, grid, px, py, pyaw)
         nx, ny, nyaw = nodes[nn, 0], nodes[nn, 1], nodes[nn, 2]
-        ok, ax, ay, ayaw, dr, k = point_pursuit(model, mo, nx, ny, nyaw, px, py, pyaw, True)
-        if not ok or count >= nodes.shape[0]:
+        dr, k = best_candidate(mo, nx, ny, nyaw, px, py, pyaw, True)
+        side = 0 if dr > 0 else 1
+        if blocked[nn, side]:  # every angle in this direction collides: known, skip the scan
+            continue
+        ok, ax, ay, ayaw, dr, k = resolve(model, mo, nx, ny, nyaw, px, py, pyaw, dr, k)
+        if not ok:
+            blocked[nn, side] = True
+            continue
+        if count >= nodes.shape[0]:
             continue
         nodes[count, 0] = ax
         nodes[count, 1] = ay
         nodes[count, 2] = ayaw
+        _insert(head, nxt, grid, count, ax, ay)
         parent[count] = nn
         edge_dir[count] = dr
         edge_k[count] = k
