@@ -132,17 +132,29 @@ def nearest(
     Exactly the linear scan's answer (the lowest index among equal distances). Small trees are
     scanned; larger ones are searched ring by ring in the grid around the query's cell, stopping
     once a ring's nearest possible point is farther (in x, y alone) than the best node so far, so
-    the time per query does not grow with the tree.
+    the time per query does not grow with the tree. A sparse tree in a large region would make
+    the rings visit many empty cells; once they would visit more than four cells per node, the
+    scan takes over.
     """
-    best = np.inf
-    bi = 0
-    if count <= NN_LINEAR:
+    bi = -1
+    if count > NN_LINEAR:
+        bi, best = _ring_search(nodes, head, nxt, grid, px, py, pyaw, count)
+    if bi < 0:  # small tree, or the rings would visit more cells than there are nodes
+        bi = 0
+        best = np.inf
         for i in range(count):
             d = pose_distance(nodes[i, 0], nodes[i, 1], nodes[i, 2], px, py, pyaw)
             if d < best:
                 best = d
                 bi = i
-        return bi
+    return bi
+
+
+@njit(cache=True)
+def _ring_search(nodes, head, nxt, grid, px, py, pyaw, count):
+    """Grid part of :func:`nearest`; returns (-1, inf) once it would cost more than a scan."""
+    best = np.inf
+    bi = -1
     nx = int(grid[3])
     ny = int(grid[4])
     cell = grid[2]
@@ -154,6 +166,8 @@ def nearest(
             gap = (r - 1) * cell
             if gap * gap > best:
                 break
+            if (2 * r + 1) ** 2 > 4 * count:
+                return -1, np.inf
         for j in range(max(cj - r, 0), min(cj + r, ny - 1) + 1):
             # Ring r: whole rows at its top and bottom, two cells in the rows between.
             step = 1 if (j == cj - r or j == cj + r) else 2 * r
@@ -168,7 +182,7 @@ def nearest(
                             bi = n
                         n = nxt[n]
                 i += step
-    return bi
+    return bi, best
 
 
 @njit(cache=True)

@@ -1,0 +1,154 @@
+"""Growth benchmark: how planning time scales (issue 4).
+
+Three measurements, each printed as a table and drawn in ``docs/img/growth.png``:
+
+1. Time per RRT step as basic RRT's tree grows (the goal tolerance is made unreachable so the
+   search runs its whole budget): same seed, budgets of 2,000 ... 20,000 steps; the time of each
+   further 2,000 steps is the difference between consecutive budgets (same seed, same prefix).
+2. Model-based planning time against the number of obstacles in the lot: the built-in
+   perpendicular lot plus N small posts (2 cm squares) in a 0.4 m strip along the far kerb of the
+   aisle, N = 10, 100, 1000, so the problem stays the same and only the obstacle count grows.
+3. Model-based planning time against the distance from the start to the slot: 10, 30, 100 m along
+   a perpendicular lot long enough to hold it.
+
+CPU time (``time.process_time``) is reported, medians over seeds. Run:
+``python benchmarks/growth.py [--seeds N] [--out docs/img/growth.png]``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+import time
+from pathlib import Path
+
+import numpy as np
+
+from parkplan.lots import perpendicular_lot
+from parkplan.planner import ParkingPlanner, PlannerSettings
+
+
+def _cpu(fn):
+    t = time.process_time()
+    out = fn()
+    return time.process_time() - t, out
+
+
+def per_step(seed: int = 1) -> list[tuple[int, float]]:
+    """(tree nodes, microseconds per step) for successive blocks of basic-RRT steps."""
+    sc = perpendicular_lot()
+    rows, prev_t = [], 0.0
+    for budget in range(2000, 20001, 2000):
+        s = PlannerSettings(method="rrt", stop="paper", max_steps=budget, goal_tolerance_xy=1e-9,
+                            goal_tolerance_yaw=1e-12, time_limit_s=600)  # fmt: skip
+        planner = ParkingPlanner(sc, s)
+        planner.plan(seed)  # warm
+        t, r = _cpu(lambda p=planner: p.plan(seed))
+        rows.append((r.stats["tree_nodes"], 1e6 * (t - prev_t) / 2000))
+        prev_t = t
+    return rows
+
+
+def with_posts(n: int):
+    """The perpendicular lot with ``n`` small posts along the far kerb of the aisle."""
+    sc = perpendicular_lot()
+    x0, x1, _, y1 = sc.bounds
+    xs = np.linspace(x0 + 0.5, x1 - 0.5, n)
+    ys = y1 - 0.05 - 0.35 * (np.arange(n) % 2)
+    posts = [
+        np.array([[x, y], [x + 0.02, y], [x + 0.02, y + 0.02], [x, y + 0.02]])
+        for x, y in zip(xs, ys, strict=True)
+    ]
+    return dataclasses.replace(sc, obstacles=sc.obstacles + tuple(posts))
+
+
+def at_distance(d: float):
+    """A perpendicular lot whose start is ``d`` metres before the slot."""
+    neighbours = int(np.ceil((d + 6.0) / 2.6))
+    return perpendicular_lot(neighbours=neighbours, start=(-d, 3.25, 0.0))
+
+
+def model_times(scenarios: dict, seeds: int, stop: str = "early") -> list[dict]:
+    rows = []
+    for label, sc in scenarios.items():
+        settings = PlannerSettings(stop=stop, max_steps=200_000, time_limit_s=600)
+        t_prep, planner = _cpu(lambda s=sc, st=settings: ParkingPlanner(s, st))
+        planner.plan(0)
+        times, steps, ok = [], [], 0
+        for seed in range(seeds):
+            t, r = _cpu(lambda p=planner, s=seed: p.plan(s))
+            times.append(t)
+            steps.append(r.stats["rrt_steps"])
+            ok += r.success
+        rows.append({"label": label, "prepare_s": t_prep, "median_s": float(np.median(times)),
+                     "p95_s": float(np.percentile(times, 95)), "median_steps": float(np.median(steps)),
+                     "success": ok, "trials": seeds})  # fmt: skip
+    return rows
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--seeds", type=int, default=20)
+    ap.add_argument("--out", default="docs/img/growth.png")
+    args = ap.parse_args()
+    steps = per_step()
+    print("basic RRT: tree nodes -> us per step")
+    for n, us in steps:
+        print(f"  {n:7d} {us:8.1f}")
+    obst = model_times({n: with_posts(n) for n in (10, 100, 1000)}, args.seeds)
+    print(
+        "model-based (early stop) vs extra obstacles: n, prepare [s], median / p95 search+smooth [ms], steps"
+    )
+    for r in obst:
+        print(
+            f"  {r['label']:5d} {r['prepare_s']:.3f} {1e3 * r['median_s']:.1f} / {1e3 * r['p95_s']:.1f}"
+            f"  {r['median_steps']:.0f}  ({r['success']}/{r['trials']})"
+        )
+    dist = model_times({d: at_distance(d) for d in (10, 30, 100)}, args.seeds)
+    print("model-based (early stop) vs start distance: d [m], prepare [s], median / p95 [ms], steps")
+    for r in dist:
+        print(
+            f"  {r['label']:5d} {r['prepare_s']:.3f} {1e3 * r['median_s']:.1f} / {1e3 * r['p95_s']:.1f}"
+            f"  {r['median_steps']:.0f}  ({r['success']}/{r['trials']})"
+        )
+    out = Path(args.out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    out.with_suffix(".json").write_text(
+        json.dumps({"per_step": steps, "obstacles": obst, "distance": dist}, indent=1)
+    )
+    _plot(steps, obst, dist, out)
+    print(f"wrote {out} and {out.with_suffix('.json')}")
+
+
+def _plot(steps, obst, dist, out: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(1, 3, figsize=(14, 4.2), dpi=120)
+    n, us = zip(*steps, strict=True)
+    axes[0].plot(n, us, "o-")
+    axes[0].set(xlabel="RRT tree nodes", ylabel="CPU time per step [us]", title="basic RRT: time per step",
+                ylim=(0, max(us) * 1.3))  # fmt: skip
+    for ax, rows, xl, title in ((axes[1], obst, "obstacles in the lot", "vs obstacle count"),
+                                (axes[2], dist, "start to slot [m]", "vs start distance")):  # fmt: skip
+        x = [r["label"] for r in rows]
+        ax.plot(x, [1e3 * r["median_s"] for r in rows], "o-", label="search + smoothing, median")
+        ax.plot(x, [1e3 * r["p95_s"] for r in rows], "s--", label="search + smoothing, 95th pct")
+        ax.plot(x, [1e3 * r["prepare_s"] for r in rows], "^:", label="prepare (collision model + tree)")
+        ax.set(
+            xscale="log",
+            yscale="log",
+            xlabel=xl,
+            ylabel="CPU time [ms]",
+            title=f"model-based planner {title}",
+        )
+        ax.legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(out)
+
+
+if __name__ == "__main__":
+    main()
