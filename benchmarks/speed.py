@@ -1,0 +1,56 @@
+"""Speed of the model-based planner and basic RRT per built-in scenario and stopping rule (issue 4).
+
+For each scenario and rule: ``--trials`` seeded plans on one prepared problem
+(:class:`parkplan.planner.ParkingPlanner`: the collision model and target tree are built once, as
+the imagination of the paper is, per parking problem), timing each ``plan(seed)`` call (search plus
+smoothing) in CPU time, and separately the one-off preparation. Prints medians and 95th percentiles
+in milliseconds. Run: ``python benchmarks/speed.py [--trials 200] [--methods model,rrt]``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+import numpy as np
+
+from parkplan.lots import builtin_scenario
+from parkplan.planner import ParkingPlanner, PlannerSettings
+
+
+def measure(name: str, method: str, stop: str, trials: int) -> dict:
+    settings = PlannerSettings(method=method, stop=stop)
+    t = time.process_time()
+    planner = ParkingPlanner(builtin_scenario(name), settings)
+    prepare = time.process_time() - t
+    planner.plan(trials)  # compile / load caches outside the measurement (a seed not measured)
+    times, steps, ok = [], [], 0
+    for seed in range(trials):
+        t = time.process_time()
+        r = planner.plan(seed)
+        times.append(time.process_time() - t)
+        steps.append(r.stats["rrt_steps"])
+        ok += r.success
+    return {"prepare_ms": 1e3 * prepare, "median_ms": 1e3 * float(np.median(times)),
+            "p95_ms": 1e3 * float(np.percentile(times, 95)), "median_steps": float(np.median(steps)),
+            "success": ok, "trials": trials}  # fmt: skip
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--trials", type=int, default=200)
+    ap.add_argument("--methods", default="model")
+    args = ap.parse_args()
+    print("| scenario | method | stop | success | median steps | median [ms] | p95 [ms] | prepare [ms] |")
+    print("|---|---|---|---|---|---|---|---|")
+    for method in args.methods.split(","):
+        for stop in ("paper", "early"):
+            for name in ("perpendicular", "parallel", "echelon"):
+                m = measure(name, method, stop, args.trials)
+                cells = (name, method, stop, f"{m['success']}/{m['trials']}", f"{m['median_steps']:.0f}",
+                         f"{m['median_ms']:.1f}", f"{m['p95_ms']:.1f}", f"{m['prepare_ms']:.0f}")  # fmt: skip
+                print("| " + " | ".join(cells) + " |", flush=True)
+
+
+if __name__ == "__main__":
+    main()
