@@ -110,10 +110,13 @@ def test_invalid_start_and_goal_are_statuses():
     assert plan(bad_goal).status is Status.INVALID_GOAL
 
 
-def test_model_method_needs_slot_kind():
+def test_model_method_classifies_a_missing_slot_kind():
     scenario = dataclasses.replace(perpendicular_lot(), slot=None)
-    with pytest.raises(ValueError, match="slot"):
-        plan(scenario)
+    r = plan(scenario, EARLY, seed=0)
+    assert r.success
+    assert (r.stats["slot_class"], r.stats["slot_source"]) == ("perpendicular", "classifier")
+    given = plan(perpendicular_lot(), EARLY, seed=0)
+    assert (given.stats["slot_class"], given.stats["slot_source"]) == ("perpendicular", "file")
 
 
 @pytest.mark.parametrize("seed", range(6))

@@ -152,5 +152,102 @@ def scenario(name, out, vehicle) -> None:
     click.echo(f"scenario {sc.name} written to {out} ({len(sc.obstacles)} obstacles)")
 
 
+@main.command()
+@click.option("--scenarios", default="perpendicular,parallel,echelon", show_default=True,
+              help="Comma list of built-in names and scenario files (JSON, TPCAP CSV).")
+@click.option("--tpcap", "tpcap_dir", type=click.Path(), default=None,
+              help="Add every CaseN.csv in this folder (alone unless --scenarios is given).")
+@click.option("--methods", default="rrt,model", show_default=True,
+              help="Comma list of rrt, model, hybrid-astar.")
+@click.option("--trials", type=int, default=200, show_default=True, help="Trials per scenario and method.")
+@click.option("--seed", type=int, default=0, show_default=True, help="Seed of trial 0; trial i has seed + i.")
+@click.option("--stop", type=click.Choice(["paper", "early"]), default="paper", show_default=True,
+              help="paper: check after every 1000 steps; early: stop at the first connection.")
+@click.option("--max-steps", type=int, default=None, help="Step budget of every method (default: its own).")
+@click.option("--time-limit", type=float, default=None, help="Time budget per trial [s] (default: its own).")
+@click.option("--workers", type=int, default=None, help="Worker processes (default: all cores).")
+@click.option("--out", type=click.Path(file_okay=False), default="bench-out", show_default=True,
+              help="Folder for runs.jsonl, summary.json and summary.md.")
+def bench(scenarios, tpcap_dir, methods, trials, seed, stop, max_steps, time_limit, workers, out) -> None:
+    """Run seeded trials of every method on every scenario and compare with the paper's Table 1."""
+    from parkplan.bench import METHODS, BenchSettings, run_bench
+
+    ctx = click.get_current_context()
+    names = [m.strip() for m in methods.split(",") if m.strip()]
+    bad = [m for m in names if m not in METHODS]
+    if bad or not names:
+        raise InputError(f"--methods: unknown method {', '.join(map(repr, bad)) or '(none given)'} "
+                         f"(choose from {', '.join(METHODS)})")
+    for opt, value in (("--trials", trials), ("--max-steps", max_steps), ("--workers", workers)):
+        if value is not None and value < 1:
+            raise InputError(f"{opt}: must be at least 1, got {value}")
+    if time_limit is not None and not time_limit > 0:
+        raise InputError(f"--time-limit: must be positive, got {time_limit:g}")
+    explicit = ctx.get_parameter_source("scenarios") is not click.core.ParameterSource.DEFAULT
+    targets = [s.strip() for s in scenarios.split(",") if s.strip()] if explicit or not tpcap_dir else []
+    chosen = _bench_scenarios(targets, tpcap_dir)
+    settings = BenchSettings(trials=trials, seed=seed, stop=stop, max_steps=max_steps,
+                             time_limit_s=time_limit, workers=workers)
+    command = _bench_command(ctx.params, explicit)
+    report = run_bench(chosen, names, settings, out, progress=sys.stderr.isatty(), command=command)
+    n = len(report.records)
+    ok = sum(r["success"] for r in report.records)
+    click.echo(f"{n} trials in {report.summary['wall_time_s']:.1f} s: {ok} succeeded, {n - ok} failed; "
+               f"wrote {', '.join(str(p) for p in report.files.values())}")
+    for r in report.summary["ratios"]:
+        if r["time_ratio"] is not None:
+            paper = f" (paper {r['paper_time_ratio']:.1f})" if r["paper_time_ratio"] else ""
+            click.echo(f"{r['scenario']}: {r['method']}/{r['base']} average time {r['time_ratio']:.1f}"
+                       f"{paper}, average steps {r['steps_ratio']:.1f}")
+
+
+def _bench_scenarios(targets: list[str], tpcap_dir: str | None) -> dict:
+    """The scenarios by label; a problem names the option it came from."""
+    from parkplan.bench import resolve_scenarios
+
+    chosen = {}
+    if targets or not tpcap_dir:
+        try:
+            chosen = resolve_scenarios(targets)
+        except ValueError as err:
+            raise InputError(f"--scenarios: {err}") from None
+    if tpcap_dir:
+        try:
+            cases = resolve_scenarios([], tpcap_dir)
+        except ValueError as err:
+            raise InputError(f"--tpcap: {err}") from None
+        clash = sorted(set(cases) & set(chosen))
+        if clash:
+            raise InputError(f"--tpcap: {', '.join(clash)} also given in --scenarios")
+        chosen.update(cases)
+    return chosen
+
+
+def _bench_command(params: dict, scenarios_given: bool) -> str:
+    """The command line that reproduces this run, every option spelled out."""
+    import shlex
+
+    parts = ["parkplan", "bench"]
+    for key, value in params.items():
+        if value is None or (key == "scenarios" and not scenarios_given and params.get("tpcap_dir")):
+            continue
+        flag = "--tpcap" if key == "tpcap_dir" else "--" + key.replace("_", "-")
+        parts += [flag, str(value)]
+    return shlex.join(parts)
+
+
+@main.command()
+@click.option("--out", type=click.Path(file_okay=False), default="figures", show_default=True,
+              help="Directory for the PNG (and SVG) files.")
+@click.option("--seed", type=int, default=0, show_default=True, help="First seed of the seeded runs.")
+@click.option("--no-svg", is_flag=True, help="PNG only.")
+def figures(out, seed, no_svg) -> None:
+    """Draw the paper's figures 3 to 9 from seeded runs (a few minutes: basic RRT is slow)."""
+    from parkplan.figures import make_figures
+
+    for path in make_figures(out, seed=seed, svg=not no_svg):
+        click.echo(f"wrote {path}")
+
+
 if __name__ == "__main__":
     main()

@@ -14,23 +14,33 @@ Every run is bounded by ``max_steps`` and ``time_limit_s`` (checked between batc
 why it stopped. Randomness comes only from the ``seed`` (an int or a ``numpy.random.Generator``):
 the same seed gives the same path.
 
+Any parking problem. The planner works in the goal's own frame (goal at the origin, yaw 0; see
+:mod:`parkplan.frames`): the scenario is mapped there rigidly, planned, and the path mapped back
+(poses rigidly, directions and steering unchanged), so a problem far from the origin or rotated
+plans exactly as it would at the origin. The slot kind comes from the scenario's ``slot`` or,
+without one, from :func:`parkplan.classify.classify` ("open" when no slot encloses the goal), and
+the stats report it (``slot_class``, ``slot_source``: "file" or "classifier", and the gaps).
+
 Choices where the paper is silent (all in :class:`PlannerSettings`): goal tolerance 0.1 m and
 2 deg; point pursuit's steering grid 1 deg; swept-footprint resolution 0.05 m; free-space samples
-uniform over the scenario bounds (or, without bounds, the box around start, goal and obstacles
-grown by ``region_pad``), rejected while in collision (at most ``sample_tries`` tries).
+uniform over the scenario bounds (or, without bounds, the region of :mod:`parkplan.region`),
+rejected while in collision (at most ``sample_tries`` tries).
 """
 
 from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
+from parkplan.classify import SlotClass, classify
 from parkplan.collision import CollisionChecker
+from parkplan.frames import express_in, path_to_frame, poses_from
 from parkplan.poses import compose, inverse
 from parkplan.pursuit import motions
+from parkplan.region import RegionSettings, SamplingRegion, sampling_region
 from parkplan.result import SOURCE_RRT, SOURCE_TREE, Path, PlanResult, SearchTree, Status
 from parkplan.rrt import Tree, grow
 from parkplan.scenario import Scenario
@@ -57,9 +67,9 @@ class PlannerSettings:
     collision_resolution: float = 0.05
     safety_margin: float = 0.0
     sample_tries: int = 8
-    region_pad: float = 5.0
     smooth: bool = True
     tree: TreeSettings = field(default_factory=TreeSettings)
+    region: RegionSettings = field(default_factory=RegionSettings)
 
     def __post_init__(self) -> None:
         if self.method not in METHODS:
@@ -78,15 +88,6 @@ class PlannerSettings:
             raise ValueError(f"safety_margin: must be non-negative, got {self.safety_margin!r}")
 
 
-def sampling_region(scenario: Scenario, pad: float) -> tuple[float, float, float, float]:
-    """The scenario bounds, or the box around start, goal and obstacles grown by ``pad``."""
-    if scenario.bounds is not None:
-        return scenario.bounds
-    pts = np.vstack([scenario.start[:2], scenario.goal[:2], *scenario.obstacles])
-    lo, hi = pts.min(axis=0) - pad, pts.max(axis=0) + pad
-    return float(lo[0]), float(hi[0]), float(lo[1]), float(hi[1])
-
-
 def _rng(seed: int | np.random.Generator | None) -> np.random.Generator:
     return seed if isinstance(seed, np.random.Generator) else np.random.default_rng(seed)
 
@@ -103,14 +104,21 @@ class ParkingPlanner:
     settings, so a user who plans the same problem with many seeds (benchmarks, data generation)
     builds it once here and calls :meth:`plan` per seed.
 
+    The work happens in the goal frame (module docstring): ``local`` is the scenario there,
+    ``checker``, ``target`` and ``region`` are in that frame, ``target_world`` is the target tree
+    mapped back; results are returned in the scenario's frame.
+
     Parameters
     ----------
     scenario : Scenario
-        World, car, start and goal. ``method="model"`` needs ``scenario.slot``.
+        World, car, start and goal. Without ``scenario.slot`` the model-based method classifies
+        the goal (:func:`parkplan.classify.classify`).
     settings : PlannerSettings, optional
         Method, stopping rule, budgets and tolerances.
     checker : CollisionChecker, optional
-        Reuse a checker built for this scenario (same margin and resolution).
+        Reuse a checker: one built for ``scenario`` (it is used when the goal frame is the
+        scenario's own, i.e. the goal is at the origin with yaw 0) or the ``checker`` of an earlier
+        planner of the same scenario; any other checker is ignored and a new one built.
 
     Examples
     --------
@@ -129,50 +137,107 @@ class ParkingPlanner:
         t0 = time.perf_counter()
         s = self.settings = settings or PlannerSettings()
         self.scenario = scenario
+        self.frame = scenario.goal.copy()
+        local = self.local = express_in(scenario, self.frame)
+        self.region: SamplingRegion = sampling_region(scenario, local, s.region)
         v = scenario.vehicle
-        if s.method == "model" and scenario.slot is None:
-            raise ValueError(
-                "slot: the model-based method needs the slot kind (perpendicular, parallel, echelon)"
-            )
-        self.checker = checker or CollisionChecker(
-            scenario.obstacles, v, scenario.bounds, s.safety_margin, s.collision_resolution
+        self.slot: SlotClass | None = classify(local) if s.method == "model" else None
+        self.checker = checker if _fits(checker, local, s) else CollisionChecker(
+            local.obstacles, v, local.bounds, s.safety_margin, s.collision_resolution
         )
         self.invalid: tuple[Status, str] | None = None
         self.target: TargetTree | None = None
+        self.target_world: TargetTree | None = None
         self.stats: dict = {"method": s.method, "stop": s.stop}
-        parked = scenario.parked_poses()
-        if not self.checker.pose_free(scenario.start)[0]:
+        if self.slot is not None:
+            self.stats.update(self.slot.to_dict())
+        self.stats["region_area_m2"] = self.region.area
+        parked = local.parked_poses()
+        if not (self.checker.pose_free(local.start)[0] and self._inside(local.start[None])):
             self.invalid = (Status.INVALID_START, "the start pose is in collision or outside the bounds")
-        elif not all(self.checker.pose_free(parked)):
+        elif not (all(self.checker.pose_free(parked)) and self._inside(parked)):
             self.invalid = (Status.INVALID_GOAL, "the goal pose is in collision or outside the bounds")
         else:
-            tt = time.perf_counter()
-            model = self.checker.model
-            tree = build_tree(scenario.slot, model, v, parked, s.tree) if s.method == "model" else None
-            self.target = tree or point_tree(scenario.goal)
-            self.stats.update(
-                tree_time_s=time.perf_counter() - tt, target_lines=len(self.target.lines),
-                target_nodes=self.target.n_nodes, target_lines_dropped=self.target.dropped,
-            )  # fmt: skip
-            if self.target.n_nodes == 0:
-                reason = "no drive-out line of the target tree is collision-free"
-                self.invalid = (Status.EMPTY_TARGET_TREE, reason)
-            else:
-                self.packed = self.target.packed()
-                self.motions = motions(v, s.steer_resolution)
+            self._prepare_tree(parked)
         self.stats["prepare_time_s"] = time.perf_counter() - t0
+
+    def _inside(self, poses: np.ndarray) -> bool:
+        """Are the bodies at ``poses`` (goal frame) inside a bounds box (walls do not say so)?"""
+        return not self.region.is_bounds or all(self.region.holds(self.local.vehicle, p) for p in poses)
+
+    def _prepare_tree(self, parked: np.ndarray) -> None:
+        s, v = self.settings, self.local.vehicle
+        tt = time.perf_counter()
+        tree = None
+        if self.slot is not None:
+            model = self.checker.model
+            tree = build_tree(self.slot.kind, model, v, parked, s.tree, exits=self.slot.exits, shuffle=True)
+        self.target = tree or point_tree(self.local.goal)
+        self.target_world = _tree_to_frame(self.target, self.frame)
+        self.stats.update(
+            tree_time_s=time.perf_counter() - tt, target_lines=len(self.target.lines),
+            target_nodes=self.target.n_nodes, target_lines_dropped=self.target.dropped,
+            target_strategy=self.target.strategy,
+        )  # fmt: skip
+        if self.target.n_nodes == 0:
+            reason = "no drive-out line of the target tree is collision-free"
+            self.invalid = (Status.EMPTY_TARGET_TREE, reason)
+        else:
+            self.packed = self.target.packed()
+            self.motions = motions(v, s.steer_resolution)
 
     def plan(self, seed: int | np.random.Generator | None = None) -> PlanResult:
         """Grow the RRT, join it to the target tree and smooth it (Algorithm 5).
 
         ``stats["total_time_s"]`` counts this call only; ``prepare_time_s`` (collision model and
-        target tree) is the one-time cost of the constructor.
+        target tree) is the one-time cost of the constructor. The result is in the scenario's frame.
+        """
+        return self.to_world(self.plan_local(seed))
+
+    def plan_local(self, seed: int | np.random.Generator | None = None) -> PlanResult:
+        """:meth:`plan`, with the result left in the goal frame (a plan of ``self.local``).
+
+        Far from the origin the scenario's frame cannot hold a path exactly (at 1e9 m float64
+        resolves about 1e-6 m per coordinate); this result can, and :meth:`to_world` maps it.
         """
         stats = dict(self.stats, _t0=time.perf_counter(), rrt_steps=0, tree_nodes=1)
         if self.invalid is not None:
             stats["stop_reason"] = self.invalid[1]
             return _fail(self.invalid[0], stats, target_tree=self.target)
         return _search(self, _rng(seed), stats)
+
+    def to_world(self, r: PlanResult) -> PlanResult:
+        """A result of :meth:`plan_local` in the scenario's frame: poses moved rigidly (the first set
+        to the exact start), directions and steering unchanged."""
+        start = self.scenario.start
+
+        def back(path: Path | None) -> Path | None:
+            return None if path is None else path_to_frame(path, self.frame, start)
+
+        search = r.search_tree
+        if search is not None:
+            search = SearchTree(poses_from(self.frame, search.nodes), search.parents)
+            search.nodes[0] = start
+        return PlanResult(r.status, back(r.path), r.stats, search, self.target_world, back(r.unsmoothed))
+
+
+def _fits(checker: CollisionChecker | None, local: Scenario, s: PlannerSettings) -> bool:
+    """Was ``checker`` built for ``local`` with these settings? (Then it can be reused.)"""
+    if checker is None or checker.vehicle != local.vehicle:
+        return False
+    m = checker.model
+    verts = np.vstack(local.obstacles) if local.obstacles else np.zeros((0, 2))
+    bounds = np.array([-np.inf, np.inf, -np.inf, np.inf]) if local.bounds is None else np.array(local.bounds)
+    return (
+        m.verts.shape == verts.shape and np.array_equal(m.verts, verts) and np.array_equal(m.bounds, bounds)
+        and m.body[3] == s.safety_margin and m.resolution == s.collision_resolution
+    )  # fmt: skip
+
+
+def _tree_to_frame(tree: TargetTree, frame: np.ndarray) -> TargetTree:
+    """The target tree with every pose mapped out of ``frame`` (for plots and results)."""
+    lines = tuple(replace(line, poses=poses_from(frame, line.poses)) for line in tree.lines)
+    return replace(tree, goal=poses_from(frame, tree.goal)[0], lines=lines)
 
 
 def plan(
@@ -186,21 +251,23 @@ def plan(
     Parameters
     ----------
     scenario : Scenario
-        World, car, start and goal. ``method="model"`` needs ``scenario.slot``.
+        World, car, start and goal; any frame, any slot (classified when ``scenario.slot`` is None).
     settings : PlannerSettings, optional
         Method, stopping rule, budgets and tolerances.
     seed : int or numpy.random.Generator, optional
         Source of all randomness.
     checker : CollisionChecker, optional
-        Reuse a checker built for this scenario (same margin and resolution).
+        Reuse a checker (see :class:`ParkingPlanner`).
 
     Returns
     -------
     PlanResult
-        ``stats`` holds ``method``, ``stop``, ``rrt_steps``, ``tree_nodes`` (RRT), ``target_lines``,
-        ``target_nodes``, ``prepare_time_s`` (collision model and target tree), ``tree_time_s``
-        (target tree), ``plan_time_s`` (search), ``smooth_time_s``, ``total_time_s`` (all of it)
-        and ``stop_reason``.
+        In the scenario's frame. ``stats`` holds ``method``, ``stop``, ``rrt_steps``, ``tree_nodes``
+        (RRT), ``target_lines``, ``target_nodes``, ``target_strategy`` ("single", "shuffle-k", "search-k"),
+        ``slot_class``, ``slot_source``, ``slot_exits``, ``slot_gaps_m``, ``slot_mouth_angle_deg``
+        (model method), ``region_area_m2``, ``prepare_time_s`` (collision model and target tree),
+        ``tree_time_s`` (target tree), ``plan_time_s`` (search), ``smooth_time_s``,
+        ``total_time_s`` (all of it) and ``stop_reason``.
 
     Examples
     --------
@@ -217,13 +284,10 @@ def plan(
 
 def _search(planner: ParkingPlanner, rng, stats: dict) -> PlanResult:
     """The RRT search, backtracking, join and smoothing of one plan."""
-    scenario, s, model = planner.scenario, planner.settings, planner.checker.model
+    scenario, s, model = planner.local, planner.settings, planner.checker.model
     target, pk, mo = planner.target, planner.packed, planner.motions
     v = scenario.vehicle
     tree = Tree(scenario.start, s.max_steps + 1)
-    xmin, xmax, ymin, ymax = sampling_region(scenario, s.region_pad)
-    lo = np.array([xmin, ymin, -math.pi])
-    hi = np.array([xmax, ymax, math.pi])
     best = np.array([-1.0, -1.0, np.inf])
     ptr, steps = 0, 0
     ts = time.perf_counter()
@@ -231,7 +295,7 @@ def _search(planner: ParkingPlanner, rng, stats: dict) -> PlanResult:
     while status is None:
         n = min(s.batch_steps, s.max_steps - steps)
         u = rng.random(n)
-        samples = lo + (hi - lo) * rng.random((n, s.sample_tries, 3))
+        samples = planner.region.draw(rng, (n, s.sample_tries))
         tree.count, ptr, ran = grow(
             model, mo, tree.nodes, tree.parent, tree.direction, tree.k, tree.cost,
             tree.count, pk.conn_poses, pk.conn_rel, pk.conn_goal, pk.order, ptr,

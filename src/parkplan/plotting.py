@@ -146,3 +146,31 @@ def plot_plan(
         fig.savefig(out)
         plt.close(fig)
     return fig
+
+
+def draw_connection_zone(ax, pose: np.ndarray, radius: float = 1.5, label: str = "connection zone") -> None:
+    """A shaded circle around the junction of the RRT part and the target-tree part, labelled."""
+    from matplotlib.patches import Circle
+
+    ax.add_patch(Circle((pose[0], pose[1]), radius, facecolor="purple", alpha=0.15, edgecolor="purple",
+                        lw=0.8, zorder=2, label=label))  # fmt: skip
+    ax.annotate(label, (pose[0], pose[1] + radius), xytext=(0, 4), textcoords="offset points", ha="center",
+                va="bottom", fontsize=8, color="purple")  # fmt: skip
+
+
+def draw_footprints(
+    ax, vehicle, poses: np.ndarray, directions: np.ndarray | None = None, every: int = 1,
+    color: str | None = None, label: str | None = None, lw: float = 0.7,
+) -> None:
+    """Car outlines at every ``every``-th pose (and the last), by direction unless ``color`` is given."""
+    poses = np.asarray(poses)
+    if len(poses) == 0:
+        return
+    picks = sorted({*range(0, len(poses), max(1, every)), len(poses) - 1})
+    for n, i in enumerate(picks):
+        c = color
+        if c is None:
+            d = directions[min(i, len(directions) - 1)] if directions is not None and len(directions) else 1
+            c = FORWARD if d > 0 else REVERSE
+        ax.add_patch(PolygonPatch(vehicle.footprint(poses[i]), closed=True, fill=False, edgecolor=c, lw=lw,
+                                  alpha=0.75, zorder=4, label=label if n == 0 else None))  # fmt: skip

@@ -2,13 +2,15 @@
 
 The file form is JSON, in metres and radians, poses at the rear-axle midpoint::
 
-    {"slot": "perpendicular" | "parallel" | "echelon",
+    {"slot": "perpendicular" | "parallel" | "echelon" | "open",
      "vehicle": {"wheelbase", "length", "width", "rear_overhang", "max_steer_deg"},
      "start": {"x", "y", "yaw"}, "goal": {"x", "y", "yaw"},
      "obstacles": [{"polygon": [[x, y], ...]}, ...],
      "bounds": {"xmin", "xmax", "ymin", "ymax"}}
 
-``vehicle`` and ``bounds`` are optional. Extra keys are kept in ``Scenario.meta`` and written back.
+``vehicle``, ``bounds`` and ``slot`` are optional. Extra keys are kept in ``Scenario.meta`` and
+written back (``bounds_box``, the corners of a rotated bounds box, is one: see
+:mod:`parkplan.frames`).
 Every problem found while reading is raised as :class:`ScenarioError` naming the field.
 """
 
@@ -26,7 +28,7 @@ import shapely
 from parkplan.poses import wrap
 from parkplan.vehicle import Vehicle
 
-SLOT_KINDS = ("perpendicular", "parallel", "echelon")
+SLOT_KINDS = ("perpendicular", "parallel", "echelon", "open")
 
 
 class ScenarioError(ValueError):
@@ -46,7 +48,8 @@ class Scenario:
     vehicle : Vehicle
         The car.
     slot : str or None
-        "perpendicular", "parallel" or "echelon"; selects the target tree.
+        "perpendicular", "parallel", "echelon" or "open" (no enclosing slot); selects the target
+        tree. None: the planner classifies the goal (:mod:`parkplan.classify`).
     bounds : (xmin, xmax, ymin, ymax) or None
         Box the car must stay in and the planner samples from.
     name : str

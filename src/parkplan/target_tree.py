@@ -17,6 +17,23 @@ Strategies (the paper's), each line ending in ``nodes_per_line`` = 20 nodes:
 * echelon: reverse, straight, then a fixed angle from 0 to 30 deg, turning towards the aisle's
   open side: 16 lines, 320 nodes (the car parks nose in).
 
+Any goal (beyond the paper). Trees are built in the goal pose's frame from the real obstacles, so
+they work for any goal a user describes:
+
+* perpendicular and echelon leave through the slot's open end(s) found by
+  :mod:`parkplan.classify` (``exits``: forward for a car parked in reverse, reverse for one parked
+  nose in, both for a drive-through stall); each exit adds its lines;
+* **open** (no enclosing slot): fixed angles straight from the goal, ``open_steers`` = 17 evenly
+  from -max to max steering (0 included), forward and in reverse: 2 x 17 = 34 lines, 680 nodes;
+* when the one-move strategy yields no complete line (a slot too short or narrow), the planner
+  asks for two multi-move fallbacks in turn, keeping one only if it has more complete lines:
+  the **shuffle** (:func:`parallel_shuffle_tree`, :func:`slot_shuffle_tree`): full-lock moves,
+  each as far as is free, alternating forward and reverse with opposite lock (both turn the car
+  the same way), at most ``max_shuffles`` = 8 pairs, trying the exit before each pair; then the
+  **search** (:func:`search_tree`): a fewest-cusp search over single motions with 21 steering
+  values, for poses from which the car is out and a full fixed-angle line is free. Lines keep the
+  fixed motion length, so every motion of every line is still exactly one step.
+
 Choices where the paper is silent (all in :class:`TreeSettings`): each line's fixed-angle part is
 ``line_length`` (10 m) long with its 20 nodes evenly along it (0.5 m apart), so the outer nodes lie
 well out in the aisle, where the RRT arrives; the straight (perpendicular, echelon) or full-lock
@@ -35,11 +52,12 @@ node and every way in is collision-free.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import NamedTuple
 
 import numpy as np
-from numba import njit
+from numba import njit, types
+from numba.typed import Dict
 
 from parkplan.collision import CollisionModel, motion_free, pose_free
 from parkplan.poses import compose, inverse
@@ -56,10 +74,27 @@ class TreeSettings:
     max_straight: float = 8.0
     parallel_max_backup: float = 1.5
     half_out_shift: float | None = None
+    open_steers: int = 17
+    max_shuffles: int = 8
+    search_steers: int = 21
+    search_cell: float = 0.01
+    search_yaw_cell_deg: float = 1.0
+    search_max_nodes: int = 200_000
+    search_max_exits: int = 16
 
     def __post_init__(self) -> None:
         if self.nodes_per_line < 1:
             raise ValueError(f"nodes_per_line: must be at least 1, got {self.nodes_per_line}")
+        if self.open_steers < 1:
+            raise ValueError(f"open_steers: must be at least 1, got {self.open_steers}")
+        if self.max_shuffles < 0:
+            raise ValueError(f"max_shuffles: must be non-negative, got {self.max_shuffles}")
+        for name in ("search_steers", "search_max_nodes", "search_max_exits"):
+            if getattr(self, name) < 0:
+                raise ValueError(f"{name}: must be non-negative, got {getattr(self, name)}")
+        for name in ("search_cell", "search_yaw_cell_deg"):
+            if not getattr(self, name) > 0:
+                raise ValueError(f"{name}: must be positive, got {getattr(self, name)!r}")
         for name in ("line_length", "steer_step_deg", "max_straight", "parallel_max_backup"):
             if not getattr(self, name) > 0:
                 raise ValueError(f"{name}: must be positive, got {getattr(self, name)!r}")
@@ -87,6 +122,8 @@ class TargetTree:
     lines: tuple[Line, ...]
     dropped: int = 0  # strategy lines that could not be made collision-free
     settings: TreeSettings = field(default_factory=TreeSettings)
+    strategy: str = "single"  # "single" (one move), "shuffle-k" (k full-lock moves), "search-k" (k cusps)
+    note: str = ""  # what a fallback strategy found when it was not kept
 
     @property
     def n_nodes(self) -> int:
@@ -314,24 +351,54 @@ def _steer_range(vehicle: Vehicle, settings: TreeSettings, signed: bool) -> np.n
     return np.clip(angles, -vehicle.max_steer, vehicle.max_steer)
 
 
-def perpendicular_tree(model: CollisionModel, vehicle: Vehicle, goal: np.ndarray, settings: TreeSettings):
-    """Perpendicular tree: forward out, shortest straight, fixed angle in [-30, 30] deg."""
+def perpendicular_tree(
+    model: CollisionModel, vehicle: Vehicle, goal: np.ndarray, settings: TreeSettings, exits=(1,)
+) -> TargetTree:
+    """Perpendicular tree: out through each exit (forward by default), shortest straight, fixed
+    angle in [-30, 30] deg."""
     steers = _steer_range(vehicle, settings, signed=True)
     n = int(round(settings.max_straight / vehicle.step))
-    lines, dropped = _fixed_angle_lines(model, vehicle, goal, [], goal, 1, steers, settings, 0.0, n)
+    lines, dropped = [], 0
+    for d in exits:
+        more, lost = _fixed_angle_lines(model, vehicle, goal, [], goal, d, steers, settings, 0.0, n)
+        lines += more
+        dropped += lost
     return TargetTree("perpendicular", goal, tuple(lines), dropped, settings)
 
 
-def echelon_tree(model: CollisionModel, vehicle: Vehicle, goal: np.ndarray, settings: TreeSettings):
-    """Echelon tree: reverse out, shortest straight, fixed angle in [0, 30] deg on the freer side."""
-    best = None
-    for sign in (1.0, -1.0):
-        steers = sign * _steer_range(vehicle, settings, signed=False)
-        n = int(round(settings.max_straight / vehicle.step))
-        lines, dropped = _fixed_angle_lines(model, vehicle, goal, [], goal, -1, steers, settings, 0.0, n)
-        if best is None or len(lines) > len(best[0]):
-            best = (lines, dropped)
-    return TargetTree("echelon", goal, tuple(best[0]), best[1], settings)
+def echelon_tree(
+    model: CollisionModel, vehicle: Vehicle, goal: np.ndarray, settings: TreeSettings, exits=(-1,)
+) -> TargetTree:
+    """Echelon tree: out through each exit (reverse by default), shortest straight, fixed angle in
+    [0, 30] deg on the freer side."""
+    n = int(round(settings.max_straight / vehicle.step))
+    lines, dropped = [], 0
+    for d in exits:
+        best = None
+        for sign in (1.0, -1.0):
+            steers = sign * _steer_range(vehicle, settings, signed=False)
+            more = _fixed_angle_lines(model, vehicle, goal, [], goal, d, steers, settings, 0.0, n)
+            if best is None or len(more[0]) > len(best[0]):
+                best = more
+        lines += best[0]
+        dropped += best[1]
+    return TargetTree("echelon", goal, tuple(lines), dropped, settings)
+
+
+def open_tree(
+    model: CollisionModel, vehicle: Vehicle, goal: np.ndarray, settings: TreeSettings
+) -> TargetTree:
+    """Open tree (no enclosing slot): straight from the goal at ``open_steers`` fixed angles evenly
+    from -max to max steering, forward and in reverse (2 x 17 lines by default)."""
+    steers = np.linspace(-vehicle.max_steer, vehicle.max_steer, settings.open_steers)
+    if settings.open_steers == 1:
+        steers = np.zeros(1)
+    lines, dropped = [], 0
+    for d in (1, -1):
+        more, lost = _fixed_angle_lines(model, vehicle, goal, [], goal, d, steers, settings, 0.0, 0)
+        lines += more
+        dropped += lost
+    return TargetTree("open", goal, tuple(lines), dropped, settings)
 
 
 def _lateral_shift(goal: np.ndarray, pose: np.ndarray, offset: float) -> float:
@@ -398,6 +465,101 @@ def parallel_tree(model: CollisionModel, vehicle: Vehicle, parked: np.ndarray, s
     return TargetTree("parallel", parked[0], tuple(lines), dropped, settings)
 
 
+def _advance(pose: np.ndarray, kappa: float, direction: int, n: int, step: float) -> np.ndarray:
+    """The pose after ``n`` motions (kappa, direction)."""
+    x, y, yaw = pose
+    for _ in range(n):
+        x, y, yaw = arc_step(x, y, yaw, kappa, direction * step)
+    return np.array([x, y, yaw])
+
+
+def _score(lines: list[Line]) -> tuple[int, int]:
+    """Complete lines first, then all lines: which of two strategies is better."""
+    return sum(line.complete for line in lines), len(lines)
+
+
+def _shuffle_lines(model, vehicle, goal, head, pose, exit_dir: int, kappa: float, steers, settings):
+    """Lines after a shuffle: full-lock moves, each as far as is free (at most a quarter turn),
+    alternating ``exit_dir`` at ``kappa`` with ``-exit_dir`` at ``-kappa`` (both turn the car the
+    same way). Before each forward pair the exit is tried: full lock on (as little as needed, up to a
+    quarter turn), then a fixed angle. Stops at the first try with a complete line, or after
+    ``max_shuffles`` pairs. Returns (lines, dropped, moves in the shuffle).
+    """
+    step = vehicle.step
+    quarter = int(math.ceil(0.5 * math.pi / (abs(kappa) * step)))
+    head = list(head)
+    best: tuple[list[Line], int, int] = ([], len(steers), 0)
+    for k in range(settings.max_shuffles + 1):
+        lines, lost = _fixed_angle_lines(model, vehicle, goal, head, pose, exit_dir, steers, settings, kappa,
+                                         quarter)  # fmt: skip
+        if _score(lines) > _score(best[0]):
+            best = (lines, lost, 2 * k)
+        if best[0] and any(line.complete for line in best[0]):
+            break
+        for kap, d in ((kappa, exit_dir), (-kappa, -exit_dir)):
+            n = free_run(model, pose[0], pose[1], pose[2], kap, d * step, quarter)
+            if n == 0:
+                return best
+            head.append((kap, d, n))
+            pose = _advance(pose, kap, d, n, step)
+    return best
+
+
+def parallel_shuffle_tree(
+    model: CollisionModel, vehicle: Vehicle, parked: np.ndarray, settings: TreeSettings
+) -> TargetTree:
+    """Parallel tree for a slot too short for one move: back up, then shuffle out (full lock towards
+    the road forward, opposite lock in reverse, ...) until the forward exit gives complete lines."""
+    steers = _steer_range(vehicle, settings, signed=True)
+    step, kmax = vehicle.step, vehicle.max_curvature
+    lines: list[Line] = []
+    dropped = moves = 0
+    for goal in np.atleast_2d(parked):
+        backup = free_run(model, *goal, 0.0, -step, int(round(settings.parallel_max_backup / step)))
+        base = _advance(goal, 0.0, -1, backup, step)
+        head = [(0.0, -1, backup)]
+        found = [_shuffle_lines(model, vehicle, goal, head, base, 1, side * kmax, steers, settings)
+                 for side in (1.0, -1.0)]  # fmt: skip
+        best = max(found, key=lambda f: _score(f[0]))
+        lines += best[0]
+        dropped += best[1]
+        moves = max(moves, best[2])
+    first = np.atleast_2d(parked)[0]
+    return TargetTree("parallel", first, tuple(lines), dropped, settings, f"shuffle-{moves}")
+
+
+def slot_shuffle_tree(kind: str, model: CollisionModel, vehicle: Vehicle, goal: np.ndarray,
+                      settings: TreeSettings, exits=(1,)) -> TargetTree:  # fmt: skip
+    """Perpendicular or echelon tree for a slot too tight for one move: out straight (as far as makes
+    the next full-lock move longest), then a shuffle (a reverse-forward wiggle at full lock) and the
+    fixed-angle exit. Perpendicular keeps both turning sides, echelon the freer one."""
+    step, kmax = vehicle.step, vehicle.max_curvature
+    n_straight = int(round(settings.max_straight / step))
+    lines: list[Line] = []
+    dropped = moves = 0
+    for d in exits:
+        found = []
+        for side in (1.0, -1.0):
+            kappa = side * kmax
+            steers = (_steer_range(vehicle, settings, signed=True) if kind == "perpendicular"
+                      else side * _steer_range(vehicle, settings, signed=False))  # fmt: skip
+            free = free_run(model, *goal, 0.0, d * step, n_straight)
+            quarter = int(math.ceil(0.5 * math.pi / (kmax * step)))
+            m, _ = shortest_transition(model, *goal, 0.0, kappa, d * step, free, quarter, 1)
+            if m < 0:
+                found.append(([], len(steers), 0))
+                continue
+            base = _advance(goal, 0.0, d, m, step)
+            head = [(0.0, d, m)]
+            found.append(_shuffle_lines(model, vehicle, goal, head, base, d, kappa, steers, settings))
+        chosen = found if kind == "perpendicular" else [max(found, key=lambda f: _score(f[0]))]
+        for more, lost, k in chosen:
+            lines += more
+            dropped += lost
+            moves = max(moves, k)
+    return TargetTree(kind, goal, tuple(lines), dropped, settings, f"shuffle-{moves}")
+
+
 def point_tree(goal: np.ndarray) -> TargetTree:
     """The degenerate tree of basic RRT (Algorithm 2): the goal pose alone."""
     line = Line(
@@ -411,7 +573,171 @@ def point_tree(goal: np.ndarray) -> TargetTree:
     return TargetTree("point", np.asarray(goal, dtype=float), (line,))
 
 
-TREE_BUILDERS = {"perpendicular": perpendicular_tree, "parallel": parallel_tree, "echelon": echelon_tree}
+@njit(cache=True)
+def _exit_free(model: CollisionModel, x: float, y: float, yaw: float, kappas: np.ndarray, s: float, n: int):
+    """Is some fixed-angle run of ``n`` motions (curvature from ``kappas``) from this pose free?"""
+    for k in kappas:  # noqa: SIM110 (numba compiles loops, not generators)
+        if _run_at_least(model, x, y, yaw, k, s, n) == n:
+            return True
+    return False
+
+
+_KEY = types.UniTuple(types.int64, 3)
+
+
+@njit(cache=True)
+def _escape_search(model, goal, off, kappas, step, cell, yaw_cell, lateral, sign, need, exit_dir,
+                   test_kappas, max_arc, max_nodes, max_found):  # fmt: skip
+    """Fewest-cusp search over single motions out of a slot (see :func:`search_tree`).
+
+    Breadth first with cusps as the cost (a 0-1 search: a motion in the direction of the one before
+    is free, a change of direction costs one), poses merged on a grid of ``cell`` metres and
+    ``yaw_cell`` radians. A pose *escapes* when its body centre has moved ``need`` out of the slot
+    (sideways towards ``sign`` when ``lateral``, else along the axis) and a fixed-angle run of
+    ``max_arc`` motions in ``exit_dir`` is free from it; escapes are recorded, not expanded.
+    Returns the node poses, parents, curvatures, directions, and the escape nodes found.
+    """
+    poses = np.empty((max_nodes, 3))
+    parent = np.full(max_nodes, -1, dtype=np.int64)
+    kap = np.zeros(max_nodes)
+    dirs = np.zeros(max_nodes, dtype=np.int64)
+    cost = np.zeros(max_nodes, dtype=np.int64)
+    queue = np.empty(2 * max_nodes + 2, dtype=np.int64)
+    front = max_nodes + 1
+    back = front + 1
+    queue[front] = 0
+    best = Dict.empty(key_type=_KEY, value_type=types.int64)
+    poses[0, 0], poses[0, 1], poses[0, 2] = goal[0], goal[1], goal[2]
+    c, s = math.cos(goal[2]), math.sin(goal[2])
+    gcx, gcy = goal[0] + off * c, goal[1] + off * s
+    found = np.empty(max_found, dtype=np.int64)
+    n, nf = 1, 0
+    while front < back and nf < max_found and n < max_nodes:
+        i = queue[front]
+        front += 1
+        x, y, yaw = poses[i, 0], poses[i, 1], poses[i, 2]
+        for a in range(2 * kappas.shape[0]):
+            d = 1 if a < kappas.shape[0] else -1
+            k = kappas[a % kappas.shape[0]]
+            c_new = cost[i] + (1 if i > 0 and dirs[i] != d else 0)
+            nx, ny, nyaw = arc_step(x, y, yaw, k, d * step)
+            key = (int(round(nx / cell)), int(round(ny / cell)), int(round(nyaw / yaw_cell)))
+            if key in best and best[key] <= c_new:
+                continue
+            if not motion_free(model, x, y, yaw, k, d * step):
+                continue
+            best[key] = c_new
+            poses[n, 0], poses[n, 1], poses[n, 2] = nx, ny, nyaw
+            parent[n], kap[n], dirs[n], cost[n] = i, k, d, c_new
+            dx = nx + off * math.cos(nyaw) - gcx
+            dy = ny + off * math.sin(nyaw) - gcy
+            moved = -s * dx + c * dy if lateral else c * dx + s * dy
+            out = sign * moved >= need
+            if out and _exit_free(model, nx, ny, nyaw, test_kappas, exit_dir * step, max_arc):
+                found[nf] = n
+                nf += 1
+            elif c_new == cost[i]:
+                front -= 1
+                queue[front] = n
+            else:
+                queue[back] = n
+                back += 1
+            n += 1
+            if nf >= max_found or n >= max_nodes:
+                break
+    return poses[:n], parent[:n], kap[:n], dirs[:n], found[:nf]
+
+
+def _segments(parent: np.ndarray, kap: np.ndarray, dirs: np.ndarray, node: int) -> list:
+    """The motions from the root to ``node`` as (kappa, direction, count) runs."""
+    chain = []
+    while node > 0:
+        chain.append(node)
+        node = int(parent[node])
+    segs: list[list] = []
+    for j in reversed(chain):
+        if segs and segs[-1][0] == kap[j] and segs[-1][1] == dirs[j]:
+            segs[-1][2] += 1
+        else:
+            segs.append([float(kap[j]), int(dirs[j]), 1])
+    return [(k, d, m) for k, d, m in segs]
+
+
+def _search_lines(model, vehicle, goal, settings, steers, lateral: bool, sign: int, need: float,
+                  exit_dir: int):  # fmt: skip
+    """Lines out of the escapes of one search (see :func:`search_tree`); also the cusps used."""
+    step, kmax = vehicle.step, vehicle.max_curvature
+    per = settings.nodes_per_line
+    max_arc = per * max(1, int(settings.line_length / (per * step) + 1e-9))
+    kappas = np.linspace(-kmax, kmax, max(settings.search_steers, 1))
+    test = np.linspace(-kmax, kmax, 5)
+    poses, parent, kap, dirs, found = _escape_search(
+        model, np.asarray(goal, dtype=float), vehicle.center_offset, kappas, step, settings.search_cell,
+        math.radians(settings.search_yaw_cell_deg), lateral, sign, need, exit_dir, test, max_arc,
+        settings.search_max_nodes, settings.search_max_exits,
+    )  # fmt: skip
+    lines: list[Line] = []
+    cusps = 0
+    n_straight = int(round(settings.max_straight / step))
+    c = vehicle.center_offset
+    g = np.asarray(goal, dtype=float)
+    rel = poses[:, :2] + c * np.column_stack((np.cos(poses[:, 2]), np.sin(poses[:, 2])))
+    rel -= g[:2] + c * np.array([math.cos(g[2]), math.sin(g[2])])
+    u = np.array([math.cos(g[2]), math.sin(g[2])])
+    axis = np.array([-u[1], u[0]]) if lateral else u
+    reach = float((sign * rel @ axis).max())
+    exhausted = len(poses) < settings.search_max_nodes and len(found) < settings.search_max_exits
+    for node in found:
+        segs = _segments(parent, kap, dirs, int(node))
+        more, _ = _fixed_angle_lines(model, vehicle, goal, segs, poses[node], exit_dir, steers, settings, 0.0,
+                                     n_straight)  # fmt: skip
+        lines += [line for line in more if line.complete]
+        cusps = max(cusps, sum(1 for a, b in zip(segs, segs[1:], strict=False) if a[1] != b[1]))
+        if len(lines) >= len(steers):
+            break
+    return lines, cusps, (len(poses), exhausted, reach, len(found))
+
+
+def search_tree(kind: str, model: CollisionModel, vehicle: Vehicle, parked: np.ndarray,
+                settings: TreeSettings, exits=(1,)) -> TargetTree:  # fmt: skip
+    """Target tree for a slot too tight for one move or a shuffle: a search for the way out.
+
+    From the parked pose, a fewest-cusp search over single motions (forward or reverse, steering on
+    ``search_steers`` values from -max to max) finds poses from which the car is out: for a parallel
+    slot the body centre has moved ``half_out_shift`` (0.6 car widths) sideways, for the other
+    kinds half a car length along the exit; and a fixed-angle run of the full line length is free
+    (parallel: forward; otherwise through the exit). From each such escape (at most
+    ``search_max_exits``, fewest cusps first) the fixed-angle lines of the kind leave with a
+    straight transition; only complete lines are kept. A parallel search looks both ways sideways.
+    """
+    parked = np.atleast_2d(parked)
+    lines: list[Line] = []
+    cusps = 0
+    if kind == "parallel":
+        shift = settings.half_out_shift if settings.half_out_shift is not None else 0.6 * vehicle.width
+        steers = _steer_range(vehicle, settings, signed=True)
+        jobs = [(goal, True, side, shift, 1, steers) for goal in parked for side in (1, -1)]
+    else:
+        signed = kind != "echelon"
+        jobs = []
+        for d in exits:
+            for side in ((1.0,) if signed else (1.0, -1.0)):
+                steers = side * _steer_range(vehicle, settings, signed=signed)
+                jobs.append((parked[0], False, d, 0.5 * vehicle.length, d, steers))
+    notes = []
+    for goal, lateral, sign, need, exit_dir, steers in jobs:
+        more, k, (n, exhausted, reach, escapes) = _search_lines(model, vehicle, goal, settings, steers,
+                                                                lateral, sign, need, exit_dir)  # fmt: skip
+        lines += more
+        cusps = max(cusps, k)
+        how = "all" if exhausted else "first"
+        notes.append(f"{how} {n} poses, {escapes} out, {reach:.2f} of {need:.2f} m")
+    note = "search: " + "; ".join(notes)
+    return TargetTree(kind, parked[0], tuple(lines), 0, settings, f"search-{cusps}", note)
+
+
+TREE_BUILDERS = {"perpendicular": perpendicular_tree, "parallel": parallel_tree, "echelon": echelon_tree,
+                 "open": open_tree}  # fmt: skip
 
 
 def build_tree(
@@ -420,20 +746,43 @@ def build_tree(
     vehicle: Vehicle,
     parked: np.ndarray,
     settings: TreeSettings | None = None,
+    exits: tuple[int, ...] = (),
+    shuffle: bool = False,
 ) -> TargetTree:
     """Build the target tree of ``kind`` into the parked pose(s) ``parked`` ((3,) or (k, 3)).
 
     The first parked pose is the goal; further ones (other facings, parallel only) add lines.
-    Every parked pose must be collision-free.
+    Every parked pose must be collision-free. ``exits`` are the drive-out directions of a
+    perpendicular or echelon slot (+1 forward, -1 reverse; default the paper's: perpendicular
+    forward, echelon reverse). With ``shuffle``, when the one-move strategy yields no complete line,
+    the shuffle strategy (:func:`parallel_shuffle_tree`, :func:`slot_shuffle_tree`) is tried and
+    kept if it yields more complete lines (then more lines); the planner asks for this.
     """
     parked = np.atleast_2d(np.asarray(parked, dtype=float))
     for p in parked:
         if not pose_free(model, p[0], p[1], p[2]):
             raise ValueError("goal: the parked pose is in collision")
-    try:
-        builder = TREE_BUILDERS[kind]
-    except KeyError:
-        raise ValueError(f"slot: no target tree for {kind!r} (choose {', '.join(TREE_BUILDERS)})") from None
+    if kind not in TREE_BUILDERS:
+        raise ValueError(f"slot: no target tree for {kind!r} (choose {', '.join(TREE_BUILDERS)})")
+    s = settings or TreeSettings()
     if kind == "parallel":
-        return parallel_tree(model, vehicle, parked, settings or TreeSettings())
-    return builder(model, vehicle, parked[0], settings or TreeSettings())
+        tree = parallel_tree(model, vehicle, parked, s)
+    elif kind == "open":  # no slot to leave: the lines are all there is
+        return open_tree(model, vehicle, parked[0], s)
+    else:
+        exits = tuple(exits) or ((1,) if kind == "perpendicular" else (-1,))
+        tree = TREE_BUILDERS[kind](model, vehicle, parked[0], s, exits)
+    if not shuffle or any(line.complete for line in tree.lines):
+        return tree
+    if s.max_shuffles > 0:
+        if kind == "parallel":
+            other = parallel_shuffle_tree(model, vehicle, parked, s)
+        else:
+            other = slot_shuffle_tree(kind, model, vehicle, parked[0], s, exits)
+        if _score(list(other.lines)) > _score(list(tree.lines)):
+            tree = other
+    if s.search_max_exits > 0 and s.search_max_nodes > 0 and not any(line.complete for line in tree.lines):
+        other = search_tree(kind, model, vehicle, parked, s, exits)
+        better = _score(list(other.lines)) > _score(list(tree.lines))
+        tree = other if better else replace(tree, note=other.note)
+    return tree

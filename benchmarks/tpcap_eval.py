@@ -1,0 +1,73 @@
+"""Plan every TPCAP case at 0.75 rad and 30 deg steering, several seeds each, and verify every path.
+
+Run (from the repository root)::
+
+    python benchmarks/tpcap_eval.py                      # both limits, 5 seeds, all 20 cases
+    python benchmarks/tpcap_eval.py --max-steer-deg 42.97 --seeds 3 --cases Case7 Case16
+    python benchmarks/tpcap_eval.py --out tpcap.md       # also write the table as Markdown
+
+The cases are read from ``../shared/benchmarks/tpcap`` beside the checkout (``--dir`` to change);
+they are never copied into the repository. The work is :func:`parkplan.tpcap_eval.evaluate_tpcap`;
+its module docstring says what is measured and how paths are verified.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import platform
+import sys
+import time
+from pathlib import Path
+
+from parkplan.planner import PlannerSettings
+from parkplan.tpcap_eval import STEER_DEGS, CaseResult, evaluate_tpcap, table
+
+DEFAULT_DIR = Path(__file__).resolve().parents[2] / "shared" / "benchmarks" / "tpcap"
+
+
+def _args(argv: list[str] | None) -> argparse.Namespace:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n", 1)[0])
+    ap.add_argument("--dir", type=Path, default=DEFAULT_DIR, help="folder of the TPCAP CaseN.csv files")
+    ap.add_argument("--max-steer-deg", type=float, nargs="+", default=list(STEER_DEGS),
+                    help="steering limits [deg] (default: 42.97 = 0.75 rad, and 30)")  # fmt: skip
+    ap.add_argument("--seeds", type=int, default=5, help="seeds 0 .. n-1 per case")
+    ap.add_argument("--cases", nargs="*", default=None, help="case names, e.g. Case7 (default: all)")
+    ap.add_argument("--stop", choices=("early", "paper"), default="early", help="planner stopping rule")
+    ap.add_argument("--max-steps", type=int, default=100_000, help="RRT step budget per trial")
+    ap.add_argument("--time-limit", type=float, default=120.0, help="wall-time budget per trial [s]")
+    ap.add_argument("--out", type=Path, default=None, help="write the table (Markdown) here too")
+    return ap.parse_args(argv)
+
+
+def _line(r: CaseResult) -> str:
+    med = r.median("cpu_s")
+    t = "-" if math.isnan(med) else f"{med:.2f} s"
+    return f"{r.case:>6} {r.steer_deg:5.2f} deg {r.slot_class:13} {r.successes}/{len(r.trials)}  plan CPU {t}"
+
+
+def main(argv: list[str] | None = None) -> int:
+    a = _args(argv)
+    if not a.dir.is_dir():
+        print(f"error: {a.dir}: no TPCAP cases there (use --dir)", file=sys.stderr)
+        return 2
+    settings = PlannerSettings(stop=a.stop, max_steps=a.max_steps, time_limit_s=a.time_limit)
+    t0 = time.process_time()
+    results = evaluate_tpcap(a.dir, a.max_steer_deg, range(a.seeds), settings, a.cases,
+                             progress=lambda r: print(_line(r), flush=True))  # fmt: skip
+    text = "\n".join([
+        f"# TPCAP, model-based planner ({a.seeds} seeds, stop={a.stop}, max_steps={a.max_steps})", "",
+        f"Command: `python benchmarks/tpcap_eval.py {' '.join(argv if argv is not None else sys.argv[1:])}`; "
+        f"{platform.processor() or platform.machine()}, Python {platform.python_version()}; "
+        f"total CPU {time.process_time() - t0:.0f} s.", "",
+        table(results), "",
+    ])  # fmt: skip
+    print()
+    print(text)
+    if a.out is not None:
+        a.out.write_text(text)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,228 @@
+"""What kind of parking task a goal is: perpendicular, parallel, echelon, or open.
+
+The model-based planner builds its target tree from the slot kind (paper Sec. III-C). Files such
+as the TPCAP cases carry no kind, so it is read off the geometry around the goal, in the goal frame
+(rear axle at the origin, the parked car along +x, body ``x in [-r, f]``, ``|y| <= w / 2``).
+
+**Gaps.** The car's footprint is swept straight along each of its axes: the front gap is the
+distance the body could move forward before touching an obstacle, and likewise behind, to the left
+and to the right (sideways, as a translation). An obstacle counts only if it overlaps the swept
+band, so a neighbour diagonally ahead does not close the front. Gaps beyond ``REACH_LENGTHS`` car
+lengths are infinite. Bounds count as obstacles (walls). This is exact polygon geometry (shapely),
+the same test as the collision checker's with translation in place of driving.
+
+**Rule.** With ``L`` the car length and ``w`` its width, a side is *tight* when its gap is below
+``w`` (left, right) or ``L / 2`` (front, rear), and an end is *open* when its gap is at least ``L``:
+
+* **parallel**: front and rear tight, and at least one side not tight (the road);
+* **perpendicular** or **echelon**: left and right tight, and at least one end open (the aisle);
+  the exits are the open ends (``+1`` forward, ``-1`` in reverse, front first);
+* **open** otherwise: no enclosing slot (nothing tight, or a pocket closed on every side, or a
+  stall whose mouth leaves less than a car length).
+
+The two slot patterns exclude each other (parallel needs a side that is not tight).
+
+**Echelon or perpendicular.** Both flanks of the slot end at its mouth. For each side, the obstacle
+material in a strip along the car's side, from the side line out to ``max(gap + 0.1 m, w / 2)``
+and reaching ``L`` beyond both ends of the car, is projected onto the car axis; the runs of it that
+overlap the car's own extent are the flank, and their end towards the exit is the flank end (the
+mouth corner). The strip is thin, so that a slanted end is measured near where it leaves the
+flank's face rather than further along its slant, but at least ``w / 2`` deep, so that a flank
+farther than a wall across the stall's back (shallow echelon rows) is still seen. The *mouth
+angle* is the angle between the car axis and the line joining the two flank ends, taken
+``w + gap_left + gap_right`` apart across the car: 90 deg for a square mouth. The slot is
+**echelon** when the angle lies in [10, 70] deg and **perpendicular** otherwise (outside that
+band the stagger is either negligible or so large that one flank is just a long wall, where the
+perpendicular tree, which turns both ways, is the safer choice). The band reaches below the usual
+30 deg because rows of cars measure below their stall angle (a 30 deg row measures about 20 deg).
+For stalls between slanted walls at 45 deg (TPCAP cases 3, 6, 9, 15) the measured angle is about
+40 deg (the strip meets the slant ``w / 2`` out); for a row of parked cars of pitch ``p`` (across
+the stalls) at angle ``a`` the flank ends are the neighbours' inner corners and the angle is about
+``atan((2 p - w) / (2 p cot a))``, below ``a`` (48 deg for the built-in 60 deg lot).
+
+A ``slot`` given in the scenario file overrides the kind (``source="file"``); the exits are still
+read from the geometry, falling back to the paper's when no end is open (perpendicular: forward,
+echelon: reverse).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import shapely
+
+from parkplan.frames import box_corners, express_in, walls_around
+from parkplan.scenario import Scenario
+from parkplan.vehicle import Vehicle
+
+KINDS = ("perpendicular", "parallel", "echelon", "open")
+#: Gaps beyond this many car lengths count as infinite.
+REACH_LENGTHS = 3.0
+#: Mouth angles [deg] that make a flanked slot echelon rather than perpendicular.
+ECHELON_ANGLES_DEG = (10.0, 70.0)
+#: Depth of the flank strip beyond the side gap [m] (at least half the car width in all).
+FACE_DEPTH = 0.1
+#: The paper's drive-out direction when the geometry shows no open end.
+DEFAULT_EXIT = {"perpendicular": 1, "echelon": -1}
+
+
+@dataclass(frozen=True)
+class SlotClass:
+    """The kind of a parking task and the measurements behind it.
+
+    Attributes
+    ----------
+    kind : str
+        "perpendicular", "parallel", "echelon" or "open".
+    source : str
+        "file" (the scenario's ``slot``) or "classifier".
+    exits : tuple of int
+        Drive-out directions through the open ends of a perpendicular or echelon slot (+1 forward,
+        -1 reverse); empty for the other kinds.
+    gaps : tuple of float
+        Front, rear, left and right gaps [m] (inf when beyond reach).
+    mouth_angle_deg : float
+        Angle between the car axis and the slot mouth [deg]; nan when not measured.
+    reason : str
+        One line saying which rule decided.
+    """
+
+    kind: str
+    source: str
+    exits: tuple[int, ...]
+    gaps: tuple[float, float, float, float]
+    mouth_angle_deg: float
+    reason: str
+
+    def to_dict(self) -> dict:
+        """Plain values for result statistics."""
+        return {
+            "slot_class": self.kind,
+            "slot_source": self.source,
+            "slot_exits": list(self.exits),
+            "slot_gaps_m": {k: v for k, v in zip(("front", "rear", "left", "right"), self.gaps, strict=True)},
+            "slot_mouth_angle_deg": self.mouth_angle_deg,
+        }
+
+
+class _Geometry:
+    """Obstacles in the goal frame as shapely polygons, with a spatial index."""
+
+    def __init__(self, obstacles: tuple[np.ndarray, ...]) -> None:
+        self.polys = [shapely.Polygon(p) for p in obstacles]
+        self.tree = shapely.STRtree(self.polys)
+
+    def pieces(self, x0: float, x1: float, y0: float, y1: float) -> list:
+        """The parts of the obstacles inside the box, as shapely geometries."""
+        box = shapely.box(x0, y0, x1, y1)
+        return [self.polys[i].intersection(box) for i in self.tree.query(box, predicate="intersects")]
+
+
+def gaps(geometry: _Geometry, vehicle: Vehicle) -> tuple[float, float, float, float]:
+    """Front, rear, left and right gaps [m] of the parked footprint (module docstring)."""
+    r, f, hw = vehicle.rear_overhang, vehicle.length - vehicle.rear_overhang, 0.5 * vehicle.width
+    reach = REACH_LENGTHS * vehicle.length
+    bands = (
+        ((f, f + reach, -hw, hw), lambda b: b[0] - f),
+        ((-r - reach, -r, -hw, hw), lambda b: -r - b[2]),
+        ((-r, f, hw, hw + reach), lambda b: b[1] - hw),
+        ((-r, f, -hw - reach, -hw), lambda b: -hw - b[3]),
+    )
+    out = []
+    for box, gap_of in bands:
+        found = [max(0.0, gap_of(p.bounds)) for p in geometry.pieces(*box) if not p.is_empty]
+        out.append(min(found, default=math.inf))
+    return tuple(out)  # type: ignore[return-value]
+
+
+def _intervals(pieces: list) -> list[tuple[float, float]]:
+    """x-extents of the connected parts of ``pieces``, merged where they overlap or touch."""
+    spans = []
+    for piece in pieces:
+        for part in getattr(piece, "geoms", [piece]):
+            if not part.is_empty:
+                spans.append((part.bounds[0], part.bounds[2]))
+    merged: list[list[float]] = []
+    for a, b in sorted(spans):
+        if merged and a <= merged[-1][1]:
+            merged[-1][1] = max(merged[-1][1], b)
+        else:
+            merged.append([a, b])
+    return [(a, b) for a, b in merged]
+
+
+def flank_end(geometry: _Geometry, vehicle: Vehicle, side: int, gap: float, exit_dir: int) -> float:
+    """Where the flank on ``side`` (+1 left, -1 right; side gap ``gap``) ends towards ``exit_dir``
+    (x in the goal frame), see module docstring; nan when nothing flanks the car there."""
+    r, f, hw = vehicle.rear_overhang, vehicle.length - vehicle.rear_overhang, 0.5 * vehicle.width
+    L = vehicle.length
+    depth = max(gap + FACE_DEPTH, 0.5 * vehicle.width)
+    y0, y1 = (hw, hw + depth) if side > 0 else (-hw - depth, -hw)
+    runs = [(a, b) for a, b in _intervals(geometry.pieces(-r - L, f + L, y0, y1)) if b >= -r and a <= f]
+    if not runs:
+        return math.nan
+    return max(b for _, b in runs) if exit_dir > 0 else min(a for a, _ in runs)
+
+
+def mouth_angle(geometry: _Geometry, vehicle: Vehicle, gap: tuple[float, ...], exit_dir: int) -> float:
+    """Angle [deg] between the car axis and the line joining the flank ends (module docstring)."""
+    left = flank_end(geometry, vehicle, 1, gap[2], exit_dir)
+    right = flank_end(geometry, vehicle, -1, gap[3], exit_dir)
+    dy = vehicle.width + gap[2] + gap[3]
+    return math.degrees(math.atan2(dy, abs(left - right)))
+
+
+def _tight(gap: tuple[float, ...], vehicle: Vehicle) -> tuple[bool, bool, bool, bool]:
+    f, b, lft, rgt = gap
+    half = 0.5 * vehicle.length
+    return f < half, b < half, lft < vehicle.width, rgt < vehicle.width
+
+
+def _open_ends(gap: tuple[float, ...], vehicle: Vehicle) -> tuple[int, ...]:
+    return tuple(d for d, g in ((1, gap[0]), (-1, gap[1])) if g >= vehicle.length)
+
+
+def classify_local(obstacles: tuple[np.ndarray, ...], vehicle: Vehicle, slot: str | None = None) -> SlotClass:
+    """Classify a goal at the origin with yaw 0 among ``obstacles`` (given in that frame).
+
+    ``slot`` (from a scenario file) overrides the kind; see the module docstring for the rule.
+    """
+    geometry = _Geometry(obstacles)
+    gap = gaps(geometry, vehicle)
+    t_front, t_rear, t_left, t_right = _tight(gap, vehicle)
+    ends = _open_ends(gap, vehicle)
+    angle = math.nan
+    if t_left and t_right and ends:
+        angle = mouth_angle(geometry, vehicle, gap, ends[0])
+    if slot is not None:
+        exits = (ends or (DEFAULT_EXIT[slot],)) if slot in DEFAULT_EXIT else ()
+        return SlotClass(slot, "file", exits, gap, angle, "slot given in the scenario")
+    if t_front and t_rear and not (t_left and t_right):
+        why = "obstacles close in front and behind, a side open"
+        return SlotClass("parallel", "classifier", (), gap, angle, why)
+    if t_left and t_right and ends:
+        lo, hi = ECHELON_ANGLES_DEG
+        kind = "echelon" if lo <= angle <= hi else "perpendicular"
+        why = f"obstacles close left and right, mouth at {angle:.0f} deg to the car axis"
+        return SlotClass(kind, "classifier", ends, gap, angle, why)
+    return SlotClass("open", "classifier", (), gap, angle, "no enclosing slot")
+
+
+def classify(scenario: Scenario) -> SlotClass:
+    """Classify the scenario's goal (module docstring); ``scenario.slot`` overrides the kind.
+
+    Examples
+    --------
+    >>> from parkplan.lots import echelon_lot
+    >>> from dataclasses import replace
+    >>> c = classify(replace(echelon_lot(), slot=None))
+    >>> c.kind, c.exits
+    ('echelon', (-1,))
+    """
+    local = scenario if not np.any(scenario.goal) else express_in(scenario, scenario.goal)
+    obstacles = local.obstacles
+    if local.bounds is not None:
+        obstacles = (*obstacles, *walls_around(box_corners(local.bounds)))
+    return classify_local(obstacles, scenario.vehicle, scenario.slot)

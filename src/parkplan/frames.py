@@ -1,0 +1,189 @@
+"""Rigid frames of a parking problem: moving, mirroring and the goal's own frame.
+
+The planner works in the **goal frame**: the goal pose at the origin with yaw 0 (rear axle at the
+origin, the parked car pointing along +x). Every coordinate of the scenario is mapped there with
+the rigid map ``p -> goal^-1 * p``, computed as "subtract the goal position, then rotate", so that
+coordinates far from the origin (TPCAP cases 13-15 lie about 1e9 m out, where float64 resolves
+about 1e-6 m) lose nothing: the subtraction of two nearby floats is exact, and everything after it
+works on numbers of a few metres. The goal itself maps to exactly (0, 0, 0).
+
+Bounds are an axis-aligned box (``Scenario.bounds``), which a rotation does not keep. A map
+without rotation (yaw exactly 0) moves the box; any other map replaces it by four **wall
+obstacles**: rectangles of thickness :data:`WALL_THICKNESS` laid around the outside of the box.
+For the collision test the two are the same (the body leaves the box exactly when one of its
+corners crosses a side, which is exactly when it meets the wall beyond that side), except that
+touching a side from inside is allowed by bounds and counts as a collision against a wall. The
+original box is kept in ``meta["bounds_box"]`` (its four corners, in the new frame) so the planner
+can still sample inside it (see :mod:`parkplan.region`).
+
+Paths come back with :func:`path_to_frame`: poses move rigidly; directions, steering and sources
+are properties of the motion and do not change.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+
+from parkplan.poses import wrap_array
+from parkplan.result import Path
+from parkplan.scenario import Scenario
+
+#: Thickness of the walls that replace rotated bounds [m].
+WALL_THICKNESS = 1.0
+
+
+def points_to(frame: np.ndarray, points: np.ndarray) -> np.ndarray:
+    """Points (N, 2) expressed in ``frame`` (x, y, yaw): subtract its position, then rotate."""
+    pts = np.asarray(points, dtype=float).reshape(-1, 2)
+    c, s = math.cos(frame[2]), math.sin(frame[2])
+    dx, dy = pts[:, 0] - frame[0], pts[:, 1] - frame[1]
+    return np.column_stack((c * dx + s * dy, -s * dx + c * dy))
+
+
+def points_from(frame: np.ndarray, points: np.ndarray) -> np.ndarray:
+    """Points (N, 2) given in ``frame`` mapped back to the frame it is given in."""
+    pts = np.asarray(points, dtype=float).reshape(-1, 2)
+    c, s = math.cos(frame[2]), math.sin(frame[2])
+    x, y = pts[:, 0], pts[:, 1]
+    return np.column_stack((frame[0] + (c * x - s * y), frame[1] + (s * x + c * y)))
+
+
+def poses_to(frame: np.ndarray, poses: np.ndarray) -> np.ndarray:
+    """Poses (N, 3) expressed in ``frame``."""
+    poses = np.atleast_2d(np.asarray(poses, dtype=float))
+    xy = points_to(frame, poses[:, :2])
+    return np.column_stack((xy, wrap_array(poses[:, 2] - frame[2])))
+
+
+def poses_from(frame: np.ndarray, poses: np.ndarray) -> np.ndarray:
+    """Poses (N, 3) given in ``frame`` mapped back."""
+    poses = np.atleast_2d(np.asarray(poses, dtype=float))
+    xy = points_from(frame, poses[:, :2])
+    return np.column_stack((xy, wrap_array(poses[:, 2] + frame[2])))
+
+
+def box_corners(bounds: tuple[float, float, float, float]) -> np.ndarray:
+    """Corners (4, 2) of the box (xmin, xmax, ymin, ymax), counter-clockwise from (xmin, ymin)."""
+    x0, x1, y0, y1 = bounds
+    return np.array([[x0, y0], [x1, y0], [x1, y1], [x0, y1]], dtype=float)
+
+
+def walls_around(corners: np.ndarray, thickness: float = WALL_THICKNESS) -> list[np.ndarray]:
+    """Four rectangles just outside the sides of the rectangle ``corners`` (4, 2, counter-clockwise).
+
+    Each wall covers one side and reaches ``thickness`` beyond the corners, so the four overlap
+    at the corners and leave no gap.
+    """
+    walls = []
+    for i in range(4):
+        a, b = corners[i], corners[(i + 1) % 4]
+        u = (b - a) / np.linalg.norm(b - a)
+        out = np.array([u[1], -u[0]])  # right of a counter-clockwise side = outside
+        a0, b0 = a - thickness * u, b + thickness * u
+        walls.append(np.array([a0, b0, b0 + thickness * out, a0 + thickness * out]))
+    return walls
+
+
+def _bounds_or_walls(scenario: Scenario, move_box, keeps_axes: bool) -> dict:
+    """Fields replacing the bounds under a map: the moved box, or walls and ``meta["bounds_box"]``.
+
+    Walls are laid out in the scenario's own frame and returned unmoved (the caller moves every
+    obstacle).
+    """
+    meta = dict(scenario.meta)
+    box = meta.get("bounds_box")
+    if box is not None:
+        meta["bounds_box"] = _ccw(move_box(np.asarray(box, dtype=float))).tolist()
+    if scenario.bounds is None:
+        return {"meta": meta}
+    corners = box_corners(scenario.bounds)
+    moved = move_box(corners)
+    if keeps_axes:
+        lo, hi = moved.min(axis=0), moved.max(axis=0)
+        return {"bounds": (float(lo[0]), float(hi[0]), float(lo[1]), float(hi[1])), "meta": meta}
+    meta["bounds_box"] = _ccw(moved).tolist()
+    return {"bounds": None, "meta": meta, "obstacles": (*scenario.obstacles, *walls_around(corners))}
+
+
+def _ccw(poly: np.ndarray) -> np.ndarray:
+    """The polygon counter-clockwise (a mirror reverses the winding)."""
+    return poly[::-1].copy() if _area(poly) < 0 else poly
+
+
+def _area(poly: np.ndarray) -> float:
+    x, y = poly[:, 0], poly[:, 1]
+    return 0.5 * float(np.dot(x, np.roll(y, -1)) - np.dot(y, np.roll(x, -1)))
+
+
+def _moved(scenario: Scenario, move_points, move_poses, keeps_axes: bool) -> Scenario:
+    fields = _bounds_or_walls(scenario, move_points, keeps_axes)
+    obstacles = fields.pop("obstacles", scenario.obstacles)
+    meta = fields.pop("meta")
+    if "slot_polygon" in meta:
+        meta["slot_polygon"] = move_points(np.asarray(meta["slot_polygon"], dtype=float)).tolist()
+    return dataclasses.replace(
+        scenario,
+        start=move_poses(scenario.start)[0],
+        goal=move_poses(scenario.goal)[0],
+        obstacles=tuple(move_points(o) for o in obstacles),
+        meta=meta,
+        **fields,
+    )
+
+
+def express_in(scenario: Scenario, frame: np.ndarray) -> Scenario:
+    """The scenario with every coordinate expressed in ``frame`` (x, y, yaw), see module docstring.
+
+    Examples
+    --------
+    >>> from parkplan.lots import perpendicular_lot
+    >>> local = express_in(perpendicular_lot(), perpendicular_lot().goal)
+    >>> local.goal.tolist(), local.bounds
+    ([0.0, 0.0, 0.0], None)
+    """
+    frame = np.asarray(frame, dtype=float)
+    return _moved(
+        scenario, lambda p: points_to(frame, p), lambda q: poses_to(frame, q), keeps_axes=frame[2] == 0.0
+    )
+
+
+def move(scenario: Scenario, motion: np.ndarray) -> Scenario:
+    """The scenario moved rigidly by ``motion`` (x, y, yaw): rotate by yaw about the origin, then shift."""
+    motion = np.asarray(motion, dtype=float)
+    keeps = bool(motion[2] == 0.0)
+    return _moved(scenario, lambda p: points_from(motion, p), lambda q: poses_from(motion, q), keeps)
+
+
+def mirror(scenario: Scenario, point: tuple[float, float] = (0.0, 0.0), angle: float = 0.0) -> Scenario:
+    """The scenario reflected in the line through ``point`` at ``angle`` [rad]; headings become
+    ``2 * angle - yaw``. The mirror image of a left turn is a right turn, so the same problem must
+    plan just as well in it."""
+    px, py = point
+    c, s = math.cos(2.0 * angle), math.sin(2.0 * angle)
+
+    def pts(p: np.ndarray) -> np.ndarray:
+        p = np.asarray(p, dtype=float).reshape(-1, 2)
+        dx, dy = p[:, 0] - px, p[:, 1] - py
+        return np.column_stack((px + c * dx + s * dy, py + s * dx - c * dy))
+
+    def poses(q: np.ndarray) -> np.ndarray:
+        q = np.atleast_2d(np.asarray(q, dtype=float))
+        return np.column_stack((pts(q[:, :2]), wrap_array(2.0 * angle - q[:, 2])))
+
+    on_axis = math.remainder(angle, 0.5 * math.pi) == 0.0
+    return _moved(scenario, pts, poses, keeps_axes=on_axis)
+
+
+def path_to_frame(path: Path, frame: np.ndarray, start: np.ndarray | None = None) -> Path:
+    """A path given in ``frame`` mapped back: poses rigidly, directions and steering unchanged.
+
+    ``start``, when given, replaces the first pose (the exact start the path was planned from, which
+    the map could only reproduce up to rounding).
+    """
+    poses = poses_from(np.asarray(frame, dtype=float), path.poses)
+    if start is not None:
+        poses[0] = start
+    return dataclasses.replace(path, poses=poses)

@@ -1,0 +1,229 @@
+"""The model-based planner on the TPCAP benchmark: every case, several seeds, every path verified.
+
+For each case and steering limit one :class:`~parkplan.planner.ParkingPlanner` is prepared
+(classification, collision model, target tree) and planned once per seed. Each path is checked
+by the independent verifier (:func:`parkplan.verify.verify_result`, no margin, the planner's goal
+tolerance) twice:
+
+* in the **goal frame**, on the planner's own result (:meth:`ParkingPlanner.plan_local`) against
+  the scenario mapped there (an exact rigid copy of the case: subtracting the goal position is
+  exact in float64). A trial **succeeds** when the planner reports success and this check passes;
+* in the **case's frame**, on the path mapped back. Cases 13-15 lie 4.5e9 to 8.7e9 m from the
+  origin, where float64 spaces coordinates 1e-6 to 2e-6 m apart, so any path written there is off
+  by that much from the exact arcs, and the verifier's 1e-9 limits on step length and steering
+  (and 1e-6 on arc shape) reject it whoever planned it. The column shows how many pass.
+
+Times are CPU times (``time.process_time``) of this process: ``prep`` is the one-time preparation,
+``plan`` the median over seeds of one search with smoothing.
+
+Notes explain failures from the geometry: for a parallel slot its length against the single-move
+minimum ``r + sqrt((R + w/2)^2 + (l + f)^2 - (R - w/2)^2)`` (rear overhang ``r``, turning radius
+``R``, width ``w``, wheelbase ``l``, front overhang ``f``; the estimate in the cases' FORMAT.md),
+and what the target tree could and could not do.
+"""
+
+from __future__ import annotations
+
+import math
+import statistics
+import time
+from collections import Counter
+from collections.abc import Callable, Iterable, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+from parkplan.planner import ParkingPlanner, PlannerSettings
+from parkplan.scenario import Scenario
+from parkplan.tpcap import find_cases, tpcap_scenario
+from parkplan.verify import verify_result
+
+#: The steering limits evaluated by default [deg]: 0.75 rad (common among TPCAP entrants) and 30.
+STEER_DEGS = (math.degrees(0.75), 30.0)
+
+
+@dataclass(frozen=True)
+class Trial:
+    """One seed of one case."""
+
+    seed: int
+    status: str
+    ok: bool  # planner success and verified in the goal frame
+    ok_world: bool  # verified in the case's own frame
+    cpu_s: float
+    length_m: float
+    cusps: int
+    min_clearance_m: float
+    violation: str  # the first violation in the goal frame, if any
+    reason: str  # the planner's stop reason, or the violation if the verifier refused the path
+
+
+@dataclass(frozen=True)
+class CaseResult:
+    """All seeds of one case at one steering limit, with the prepared planner's facts."""
+
+    case: str
+    steer_deg: float
+    slot_class: str
+    slot_source: str
+    strategy: str
+    lines: int
+    complete_lines: int
+    nodes: int
+    prep_cpu_s: float
+    trials: tuple[Trial, ...]
+    note: str
+
+    @property
+    def successes(self) -> int:
+        return sum(t.ok for t in self.trials)
+
+    @property
+    def success_rate(self) -> float:
+        return self.successes / len(self.trials) if self.trials else 0.0
+
+    def median(self, name: str) -> float:
+        """Median of a trial field over the successful trials (nan without any)."""
+        values = [getattr(t, name) for t in self.trials if t.ok]
+        return float(statistics.median(values)) if values else math.nan
+
+    @property
+    def min_clearance_m(self) -> float:
+        values = [t.min_clearance_m for t in self.trials if t.ok]
+        return min(values) if values else math.nan
+
+
+def single_move_length(scenario: Scenario) -> float:
+    """Shortest parallel slot the car leaves in one forward move at full lock [m] (module docstring)."""
+    v = scenario.vehicle
+    R, hw = v.min_turning_radius, 0.5 * v.width
+    return v.rear_overhang + math.sqrt((R + hw) ** 2 + (v.wheelbase + v.front_overhang) ** 2 - (R - hw) ** 2)
+
+
+def explain(scenario: Scenario, planner: ParkingPlanner) -> str:
+    """A short note on the geometry and the target tree, saying why a case may fail."""
+    st = planner.stats
+    parts = []
+    gaps = st.get("slot_gaps_m")
+    if st.get("slot_class") == "parallel" and gaps:
+        slot = gaps["front"] + gaps["rear"] + scenario.vehicle.length
+        need = single_move_length(scenario)
+        parts.append(f"slot {slot:.2f} m vs {need:.2f} m for one move")
+    if planner.target is not None and planner.target.note:
+        parts.append(planner.target.note)
+    if planner.invalid is not None:
+        parts.append(planner.invalid[1])
+    elif planner.target is not None and not any(line.complete for line in planner.target.lines):
+        parts.append("no drive-out line reaches its full length (all end against obstacles)")
+    return "; ".join(parts)
+
+
+def evaluate_case(
+    scenario: Scenario,
+    seeds: Iterable[int],
+    settings: PlannerSettings | None = None,
+) -> CaseResult:
+    """Prepare one planner for ``scenario`` and plan and verify every seed (module docstring)."""
+    settings = settings or PlannerSettings(stop="early")
+    t0 = time.process_time()
+    planner = ParkingPlanner(scenario, settings)
+    prep = time.process_time() - t0
+    kw = {"goal_tolerance_xy": settings.goal_tolerance_xy, "goal_tolerance_yaw": settings.goal_tolerance_yaw}
+    trials = []
+    for seed in seeds:
+        t0 = time.process_time()
+        local = planner.plan_local(seed)
+        cpu = time.process_time() - t0
+        world = planner.to_world(local)
+        check = verify_result(planner.local, local, **kw) if local.path is not None else None
+        check_world = verify_result(scenario, world, **kw) if world.path is not None else None
+        ok = bool(local.success and check is not None and check.ok)
+        p = local.path
+        trials.append(Trial(
+            seed=int(seed), status=local.status.value, ok=ok,
+            ok_world=bool(check_world is not None and check_world.ok), cpu_s=cpu,
+            length_m=p.length if p is not None else math.nan, cusps=p.cusps if p is not None else -1,
+            min_clearance_m=check.min_clearance if check is not None else math.nan,
+            violation=check.violations[0] if check is not None and check.violations else "",
+            reason=local.stats.get("stop_reason", "") if not local.success or check is None or check.ok
+            else f"refused: {check.violations[0]}",
+        ))  # fmt: skip
+    st, tree = planner.stats, planner.target
+    return CaseResult(
+        case=scenario.name, steer_deg=scenario.vehicle.max_steer_deg,
+        slot_class=st.get("slot_class", "-"), slot_source=st.get("slot_source", "-"),
+        strategy=st.get("target_strategy", "-"), lines=st.get("target_lines", 0),
+        complete_lines=sum(line.complete for line in tree.lines) if tree is not None else 0,
+        nodes=st.get("target_nodes", 0), prep_cpu_s=prep, trials=tuple(trials),
+        note="; ".join(filter(None, (explain(scenario, planner), _failures(trials)))),
+    )  # fmt: skip
+
+
+def _failures(trials: list[Trial]) -> str:
+    """The stop reasons of the failed trials, counted."""
+    reasons = Counter(t.reason for t in trials if not t.ok)
+    return ", ".join(f"{k} x{n}" if n > 1 else k for k, n in reasons.items())
+
+
+def evaluate_tpcap(
+    directory: str | Path,
+    steer_degs: Sequence[float] = STEER_DEGS,
+    seeds: Iterable[int] = range(5),
+    settings: PlannerSettings | None = None,
+    cases: Sequence[str] | None = None,
+    progress: Callable[[CaseResult], None] | None = None,
+) -> list[CaseResult]:
+    """Evaluate the planner on the TPCAP cases in ``directory``.
+
+    Parameters
+    ----------
+    directory : str or Path
+        Folder holding ``Case1.csv`` .. ``Case20.csv``.
+    steer_degs : sequence of float
+        Steering limits [deg]; every case is planned at each.
+    seeds : iterable of int
+        Seeds per case.
+    settings : PlannerSettings, optional
+        Planner settings (default: the defaults with ``stop="early"``).
+    cases : sequence of str, optional
+        Case names ("Case7") to run; default all.
+    progress : callable, optional
+        Called with each :class:`CaseResult` as it is finished.
+
+    Returns
+    -------
+    list of CaseResult
+        Steering limit by steering limit, cases in order.
+    """
+    seeds = list(seeds)
+    paths = [p for p in find_cases(directory) if cases is None or p.stem in cases]
+    out = []
+    for steer in steer_degs:
+        for path in paths:
+            result = evaluate_case(tpcap_scenario(path, max_steer_deg=steer), seeds, settings)
+            out.append(result)
+            if progress is not None:
+                progress(result)
+    return out
+
+
+def _num(value: float, fmt: str) -> str:
+    return "-" if value is None or (isinstance(value, float) and math.isnan(value)) else format(value, fmt)
+
+
+def table(results: Sequence[CaseResult]) -> str:
+    """Markdown table of :func:`evaluate_tpcap` results, one row per case and steering limit."""
+    head = ("| case | steer [deg] | class | tree (strategy: lines, complete, nodes) | success "
+            "| plan CPU [s] | prep CPU [s] | length [m] | cusps | min clearance [m] "
+            "| world-frame verified | note |")  # fmt: skip
+    rows = [head, "|" + "---|" * 12]
+    for r in results:
+        n = len(r.trials)
+        cls = r.slot_class + ("" if r.slot_source == "classifier" else f" ({r.slot_source})")
+        tree = f"{r.strategy}: {r.lines}, {r.complete_lines}, {r.nodes}"
+        rows.append(
+            f"| {r.case} | {r.steer_deg:.2f} | {cls} | {tree} "
+            f"| {r.successes}/{n} | {_num(r.median('cpu_s'), '.2f')} | {r.prep_cpu_s:.2f} "
+            f"| {_num(r.median('length_m'), '.1f')} | {_num(r.median('cusps'), '.0f')} "
+            f"| {_num(r.min_clearance_m, '.3f')} | {sum(t.ok_world for t in r.trials)}/{n} | {r.note} |"
+        )
+    return "\n".join(rows)

@@ -1,0 +1,123 @@
+"""Slot classification (:mod:`parkplan.classify`): built-in lots anywhere, and the TPCAP cases."""
+
+from __future__ import annotations
+
+import csv
+import dataclasses
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from parkplan.classify import classify
+from parkplan.frames import mirror, move
+from parkplan.lots import echelon_lot, parallel_lot, perpendicular_lot
+from parkplan.scenario import Scenario
+from parkplan.tpcap import tpcap_scenario
+
+TPCAP_DIR = Path(__file__).resolve().parents[2] / "shared" / "benchmarks" / "tpcap"
+LOTS = {"perpendicular": perpendicular_lot, "parallel": parallel_lot, "echelon": echelon_lot}
+EXITS = {"perpendicular": (1,), "parallel": (), "echelon": (-1,)}
+
+# FORMAT.md's derived slot types. Case 19 is "echelon-like (~50 deg, end of aisle)" there; its
+# flanks are two slender slivers parallel to the car that end together at the open rear, so the
+# mouth is square (about 82 deg) and the rule calls it perpendicular (the 50 deg is the aisle's
+# direction, not the stall's).
+TPCAP_KINDS = {
+    **dict.fromkeys((1, 4, 7, 13, 16), "parallel"),
+    **dict.fromkeys((2, 5, 8, 14, 17), "perpendicular"),
+    **dict.fromkeys((3, 6, 9, 15, 18), "echelon"),
+    **dict.fromkeys((10, 11, 12, 20), "open"),
+    19: "perpendicular",
+}
+KNOWN_MISMATCH = {19: "echelon"}
+
+
+def _unslotted(scenario: Scenario) -> Scenario:
+    return dataclasses.replace(scenario, slot=None)
+
+
+def _random_motion(rng: np.random.Generator) -> np.ndarray:
+    far = rng.choice([1.0, 1e4, 1e9])
+    return np.array([far * rng.uniform(-5, 5), far * rng.uniform(-5, 5), rng.uniform(-math.pi, math.pi)])
+
+
+@pytest.mark.parametrize("name", list(LOTS))
+@pytest.mark.parametrize("seed", range(4))
+def test_builtin_lots_anywhere(name: str, seed: int) -> None:
+    rng = np.random.default_rng(seed)
+    moved = move(_unslotted(LOTS[name]()), _random_motion(rng))
+    if seed % 2:
+        moved = mirror(moved, tuple(moved.goal[:2] + rng.normal(size=2)), rng.uniform(0, math.pi))
+    assert moved.bounds is None  # rotated bounds became walls
+    got = classify(moved)
+    assert (got.kind, got.source, got.exits) == (name, "classifier", EXITS[name]), got
+
+
+def test_gaps_and_angles_of_the_builtin_lots() -> None:
+    perp = classify(_unslotted(perpendicular_lot()))
+    np.testing.assert_allclose(perp.gaps, (6.8, 0.3, 0.8, 0.8), atol=1e-9)
+    assert perp.mouth_angle_deg == pytest.approx(90.0)
+    # A row of cars at angle a with pitch p: atan((2p - w) / (2p cot a)) (module docstring).
+    for angle in (30.0, 45.0, 60.0, 75.0):
+        got = classify(_unslotted(echelon_lot(slot_angle_deg=angle)))
+        expected = math.degrees(math.atan((2 * 2.6 - 1.8) / (2 * 2.6 / math.tan(math.radians(angle)))))
+        assert got.kind == "echelon" and got.mouth_angle_deg == pytest.approx(expected, abs=1.5)
+        assert got.exits == (-1,)
+    assert classify(_unslotted(echelon_lot(slot_angle_deg=85.0))).kind == "perpendicular"
+
+
+def test_slot_in_the_file_overrides_but_exits_come_from_the_geometry() -> None:
+    # An echelon lot called perpendicular: the kind is the file's, the exit still the open rear.
+    got = classify(dataclasses.replace(echelon_lot(), slot="perpendicular"))
+    assert (got.kind, got.source, got.exits) == ("perpendicular", "file", (-1,))
+    forced = classify(dataclasses.replace(parallel_lot(), slot="open"))
+    assert (forced.kind, forced.source, forced.exits) == ("open", "file", ())
+
+
+def test_open_and_enclosed_goals() -> None:
+    empty = Scenario(start=[-10.0, 0.0, 0.0], goal=[0.0, 0.0, 0.0], obstacles=())
+    assert classify(empty).kind == "open"
+    assert math.isinf(classify(empty).gaps[0])
+    # Close on every side: a pocket, not a slot.
+    box = [np.array([[x0, y0], [x1, y0], [x1, y1], [x0, y1]]) for x0, y0, x1, y1 in
+           ((-2.0, -3.0, -1.2, 3.0), (4.0, -3.0, 4.5, 3.0), (-2.0, 1.2, 4.5, 2.0), (-2.0, -2.0, 4.5, -1.2))]
+    assert classify(Scenario(start=[-10.0, 0.0, 0.0], goal=[0.0, 0.0, 0.0], obstacles=box)).kind == "open"
+    # Without its kerb and neighbours behind, a parallel slot is open on too many sides to be one.
+    lot = _unslotted(parallel_lot())
+    assert classify(dataclasses.replace(lot, obstacles=lot.obstacles[:1], bounds=None)).kind == "open"
+
+
+@pytest.fixture(scope="module")
+def summary() -> dict[int, dict[str, str]]:
+    path = TPCAP_DIR / "cases_summary.csv"
+    if not path.is_file():
+        pytest.skip(f"TPCAP cases not found at {TPCAP_DIR}; they live in ../shared beside the checkout")
+    with path.open(newline="") as fh:
+        return {int(row["case"]): row for row in csv.DictReader(fh)}
+
+
+def test_tpcap_classes_match_format_md(summary) -> None:
+    got = {i: classify(tpcap_scenario(TPCAP_DIR / f"Case{i}.csv")) for i in summary}
+    assert {i: c.kind for i, c in got.items()} == TPCAP_KINDS
+    for i, kind in KNOWN_MISMATCH.items():
+        assert summary[i]["slot_type"].startswith(kind)
+    for i, c in got.items():
+        if c.kind == "echelon" and i != 18:  # 45 deg slanted walls measure about 40 (module docstring)
+            assert 36.0 <= c.mouth_angle_deg <= 45.0, (i, c.mouth_angle_deg)
+        if c.kind == "perpendicular":
+            assert c.mouth_angle_deg > 80.0, (i, c.mouth_angle_deg)
+    assert got[9].exits == (1, -1)  # open at both ends (drive-through)
+    assert got[19].exits == (-1,)  # nose in, out in reverse
+
+
+def test_tpcap_gaps_match_the_summary(summary) -> None:
+    names = ("goal_gap_front_m", "goal_gap_rear_m", "goal_gap_left_m", "goal_gap_right_m")
+    for i, row in summary.items():
+        gaps = classify(tpcap_scenario(TPCAP_DIR / f"Case{i}.csv")).gaps
+        for name, gap in zip(names, gaps, strict=True):
+            if row[name]:
+                assert gap == pytest.approx(float(row[name]), abs=0.006), (i, name)
+            else:  # blank: over 5 m
+                assert gap > 5.0, (i, name)
