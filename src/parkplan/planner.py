@@ -45,7 +45,7 @@ from parkplan.result import SOURCE_RRT, SOURCE_TREE, Path, PlanResult, SearchTre
 from parkplan.rrt import Tree, grow
 from parkplan.scenario import Scenario
 from parkplan.smoothing import smooth
-from parkplan.target_tree import TargetTree, TreeSettings, build_tree, point_tree
+from parkplan.target_tree import TargetTree, TreeSettings, build_tree, handover, point_tree
 
 METHODS = ("model", "rrt")
 STOP_RULES = ("paper", "early")
@@ -183,7 +183,7 @@ class ParkingPlanner:
             reason = "no drive-out line of the target tree is collision-free"
             self.invalid = (Status.EMPTY_TARGET_TREE, reason)
         else:
-            self.packed = self.target.packed()
+            self.packed = handover(self.target.packed(), v, s.tree.handover_gap)
             self.motions = motions(v, s.steer_resolution)
 
     def plan(self, seed: int | np.random.Generator | None = None) -> PlanResult:

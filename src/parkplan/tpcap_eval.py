@@ -154,14 +154,15 @@ def evaluate_case(
         strategy=st.get("target_strategy", "-"), lines=st.get("target_lines", 0),
         complete_lines=sum(line.complete for line in tree.lines) if tree is not None else 0,
         nodes=st.get("target_nodes", 0), prep_cpu_s=prep, trials=tuple(trials),
-        note="; ".join(filter(None, (explain(scenario, planner), _failures(trials)))),
+        note=_note(explain(scenario, planner), trials),
     )  # fmt: skip
 
 
-def _failures(trials: list[Trial]) -> str:
-    """The stop reasons of the failed trials, counted."""
-    reasons = Counter(t.reason for t in trials if not t.ok)
-    return ", ".join(f"{k} x{n}" if n > 1 else k for k, n in reasons.items())
+def _note(geometry: str, trials: list[Trial]) -> str:
+    """The geometry note, then the stop reasons of the failed trials (counted) it does not give."""
+    reasons = Counter(t.reason for t in trials if not t.ok and t.reason not in geometry)
+    failed = ", ".join(f"{k} (x{n})" if n > 1 else k for k, n in reasons.items())
+    return "; ".join(filter(None, (geometry, failed)))
 
 
 def evaluate_tpcap(
