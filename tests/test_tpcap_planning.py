@@ -121,7 +121,7 @@ def test_very_narrow_parallel_slot() -> None:
 def test_evaluation_reports_both_frames() -> None:
     result = evaluate_case(_case("Case13", 30.0), seeds=[0, 1], settings=EARLY)
     assert result.slot_class == "parallel" and result.successes == 2
-    assert all(not t.ok_world for t in result.trials)  # 4.5e9 m out: float64 cannot hold the arcs
+    assert all(t.ok_world for t in result.trials)  # 4.5e9 m out: verified with rounding-scaled tolerances
     assert result.min_clearance_m > 0
     text = table([result])
     assert "Case13" in text and "2/2" in text and "slot 6.19 m" in text

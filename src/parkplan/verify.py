@@ -60,6 +60,29 @@ _POSE_TOL = 1e-6  # start pose match and arc consistency, position [m] and angle
 _LIMIT_TOL = 1e-9  # step length [m] and steering limit [rad]
 _CONTROL_TOL = 1e-6  # reported steering against the geometry [rad]
 _ZERO_CHORD = 1e-9  # a step shorter than this [m] is a stop, not an arc
+_ULPS = 32  # rounding allowance, in units of the spacing of doubles at the path's coordinates
+
+
+@dataclass(frozen=True)
+class _Tol:
+    """The tolerances above, widened by the rounding of coordinates far from the origin.
+
+    Near the origin this changes nothing (1e-14 m); at 5e9 m doubles are 1e-6 m apart, so a pose
+    is only known to that, and the angle of a 0.1 m step to about 1e-5 rad.
+    """
+
+    pose: float  # position [m]
+    angle: float  # heading and arc consistency [rad]
+    length: float  # step length [m]
+    steer: float  # steering limit and reported steering [rad]
+    control: float
+
+
+def _tolerances(poses: np.ndarray, step: float) -> _Tol:
+    ulp = float(np.spacing(max(1.0, float(np.max(np.abs(poses[:, :2]))))))
+    pos = _ULPS * ulp
+    ang = _ULPS * ulp / step
+    return _Tol(_POSE_TOL + pos, _POSE_TOL + ang, _LIMIT_TOL + pos, _LIMIT_TOL + ang, _CONTROL_TOL + ang)
 _TOUCH = 1e-9  # extra growth of the swept hulls so that touching counts as a collision [m]
 _BOUNDS_TOL = 1e-9  # rounding allowance of the bounds test [m]; touching the box is allowed
 _MAX_SAMPLES = 1000  # per step; only over-long steps reach it (the cover stays conservative)
@@ -133,13 +156,13 @@ def _as_poses(poses: object) -> tuple[np.ndarray | None, str]:
 
 
 def _check_ends(
-    scenario: Scenario, poses: np.ndarray, tol_xy: float, tol_yaw: float
+    scenario: Scenario, poses: np.ndarray, tol_xy: float, tol_yaw: float, tol: _Tol
 ) -> tuple[list[str], float, float]:
     """Start equals the scenario start; the end is near a parked pose. Returns errors of the end."""
     out = []
     d_xy = math.hypot(*(poses[0, :2] - scenario.start[:2]))
     d_yaw = abs(float(_wrap(poses[0, 2] - scenario.start[2])))
-    if d_xy > _POSE_TOL or d_yaw > _POSE_TOL:
+    if d_xy > tol.pose or d_yaw > tol.angle:
         out.append(f"pose 0: {d_xy:.3g} m and {d_yaw:.3g} rad from the scenario start")
     parked = scenario.parked_poses()
     e_xy = np.hypot(parked[:, 0] - poses[-1, 0], parked[:, 1] - poses[-1, 1])
@@ -155,7 +178,7 @@ def _check_ends(
     return out, float(e_xy[k]), float(e_yaw[k])
 
 
-def _step_geometry(poses: np.ndarray) -> _Steps:
+def _step_geometry(poses: np.ndarray, tol: _Tol) -> _Steps:
     """Arc length, curvature and validity of every step, from the poses alone (module docstring)."""
     p, q = poses[:-1], poses[1:]
     c, sn = np.cos(p[:, 2]), np.sin(p[:, 2])
@@ -166,8 +189,8 @@ def _step_geometry(poses: np.ndarray) -> _Steps:
     sign = np.where(lx < 0, -1.0, 1.0)
     a = 2.0 * np.arctan2(ly * sign, lx * sign)  # 2 atan(ly / lx), defined at lx = 0
     err = _wrap(dyaw - a)
-    consistent = (np.abs(err) <= _POSE_TOL) | (chord * np.abs(np.sin(0.5 * err)) <= _POSE_TOL)
-    stop = (chord <= _ZERO_CHORD) & (np.abs(dyaw) <= _POSE_TOL)
+    consistent = (np.abs(err) <= tol.angle) | (chord * np.abs(np.sin(0.5 * err)) <= tol.pose)
+    stop = (chord <= _ZERO_CHORD) & (np.abs(dyaw) <= tol.angle)
     is_arc = stop | ((chord > _ZERO_CHORD) & (lx != 0) & consistent)
     turn = np.where(stop, 0.0, a + err)  # equals dyaw modulo 2 pi, kept next to a
     half = 0.5 * np.abs(turn)
@@ -177,11 +200,11 @@ def _step_geometry(poses: np.ndarray) -> _Steps:
     return _Steps(s, kappa, turn, chord, is_arc, stop)
 
 
-def _check_steps(steps: _Steps, vehicle: Vehicle) -> tuple[list[str], np.ndarray]:
+def _check_steps(steps: _Steps, vehicle: Vehicle, tol: _Tol) -> tuple[list[str], np.ndarray]:
     """Violations of the arc shape, step length and steering limit; the implied steering per step."""
     steer = np.arctan(steps.kappa * vehicle.wheelbase)
-    too_long = steps.is_arc & (np.abs(steps.s) > vehicle.step + _LIMIT_TOL)
-    too_sharp = steps.is_arc & (np.abs(steer) > vehicle.max_steer + _LIMIT_TOL)
+    too_long = steps.is_arc & (np.abs(steps.s) > vehicle.step + tol.length)
+    too_sharp = steps.is_arc & (np.abs(steer) > vehicle.max_steer + tol.steer)
     out = []
     for i in np.flatnonzero(~steps.is_arc | too_long | too_sharp):
         if not steps.is_arc[i] and steps.chord[i] <= _ZERO_CHORD:
@@ -211,7 +234,7 @@ def _as_controls(values: object, n: int, name: str) -> tuple[np.ndarray | None, 
 
 
 def _check_controls(
-    steps: _Steps, steer: np.ndarray, directions: object, steering: object, vehicle: Vehicle
+    steps: _Steps, steer: np.ndarray, directions: object, steering: object, vehicle: Vehicle, tol: _Tol
 ) -> list[str]:
     """The reported directions and steering agree with the geometry."""
     out = []
@@ -230,9 +253,9 @@ def _check_controls(
         g, why = _as_controls(steering, n, "steering")
         if g is None:
             return out + [why]
-        for i in np.flatnonzero(moving & (np.abs(g - steer) > _CONTROL_TOL)):
+        for i in np.flatnonzero(moving & (np.abs(g - steer) > tol.control)):
             out.append(f"step {i}: steering {g[i]:.6g} rad disagrees with the geometry ({steer[i]:.6g} rad)")
-        for i in np.flatnonzero(np.abs(g) > vehicle.max_steer + _LIMIT_TOL):
+        for i in np.flatnonzero(np.abs(g) > vehicle.max_steer + tol.steer):
             out.append(f"step {i}: reported steering {g[i]:.6g} rad exceeds the limit")
     return out
 
@@ -396,11 +419,12 @@ def verify_path(
     arr, why = _as_poses(poses)
     if arr is None:
         return _fail([why])
-    violations, e_xy, e_yaw = _check_ends(scenario, arr, goal_tolerance_xy, goal_tolerance_yaw)
-    steps = _step_geometry(arr)
-    step_issues, steer = _check_steps(steps, scenario.vehicle)
+    tol = _tolerances(arr, scenario.vehicle.step)
+    violations, e_xy, e_yaw = _check_ends(scenario, arr, goal_tolerance_xy, goal_tolerance_yaw, tol)
+    steps = _step_geometry(arr, tol)
+    step_issues, steer = _check_steps(steps, scenario.vehicle, tol)
     violations += step_issues
-    violations += _check_controls(steps, steer, directions, steering, scenario.vehicle)
+    violations += _check_controls(steps, steer, directions, steering, scenario.vehicle, tol)
     sweep_issues, clearance = _check_sweep(scenario, arr, steps, resolution, margin)
     violations += sweep_issues
     if len(violations) > max_violations:
