@@ -1,4 +1,4 @@
-"""Command-line interface: ``parkplan plan``, ``parkplan scenario``.
+"""Command-line interface: ``parkplan plan``, ``scenario``, ``bench``, ``figures``.
 
 Bad input ends with one line ``error: <field>: <problem>`` and exit status 2; a plan that fails
 (or fails verification) exits with status 1.

@@ -52,6 +52,7 @@ from numba import njit
 
 from parkplan.collision import CollisionChecker, CollisionModel, motion_free, pose_free
 from parkplan.reeds_shepp import MAX_PIECES, MAX_WORDS, TINY_PIECE, rs_length, unit_goal, unit_words
+from parkplan.region import box_around
 from parkplan.result import SOURCE_RRT, Path, PlanResult, SearchTree, Status
 from parkplan.scenario import Scenario
 from parkplan.vehicle import Vehicle, arc_step
@@ -172,12 +173,7 @@ class _Lattice:
 
 
 def _region(scenario: Scenario, pad: float) -> tuple[float, float, float, float]:
-    """The scenario bounds, or the box around start, goal and obstacles grown by ``pad``."""
-    if scenario.bounds is not None:
-        return scenario.bounds
-    pts = np.vstack([scenario.start[:2], scenario.parked_poses()[:, :2], *scenario.obstacles])
-    lo, hi = pts.min(axis=0) - pad, pts.max(axis=0) + pad
-    return float(lo[0]), float(hi[0]), float(lo[1]), float(hi[1])
+    return box_around(scenario, pad)
 
 
 def _lattice(scenario: Scenario, s: HybridAStarSettings) -> _Lattice:

@@ -76,6 +76,7 @@ import numpy as np
 from parkplan.collision import CollisionChecker, pose_free
 from parkplan.poses import wrap
 from parkplan.reeds_shepp import TINY_PIECE, RSPath, all_paths
+from parkplan.region import box_around
 from parkplan.result import SOURCE_RRT, Path, PlanResult, Status
 from parkplan.scenario import Scenario
 from parkplan.vehicle import Vehicle, arc_step
@@ -132,12 +133,7 @@ class _Job:
 
 
 def _region(scenario: Scenario, pad: float) -> tuple[float, float, float, float]:
-    """The scenario bounds, or the box around start, goals and obstacles grown by ``pad``."""
-    if scenario.bounds is not None:
-        return scenario.bounds
-    pts = np.vstack([scenario.start[:2], scenario.parked_poses()[:, :2], *scenario.obstacles])
-    lo, hi = pts.min(axis=0) - pad, pts.max(axis=0) + pad
-    return float(lo[0]), float(hi[0]), float(lo[1]), float(hi[1])
+    return box_around(scenario, pad)
 
 
 def body_travel_factor(vehicle: Vehicle, margin: float = 0.0) -> float:

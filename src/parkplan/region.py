@@ -153,3 +153,16 @@ def _box_region(world: Scenario) -> SamplingRegion:
         raise ScenarioError("bounds_box: must be a rectangle with counter-clockwise corners")
     frame = np.array([box[0, 0], box[0, 1], math.atan2(a[1], a[0])])
     return SamplingRegion(np.zeros(2), size, poses_to(frame, world.goal)[0], True)
+
+
+def box_around(scenario: Scenario, pad: float) -> tuple[float, float, float, float]:
+    """The scenario bounds, or the box around start, parked poses and obstacles grown by ``pad``.
+
+    The simple region of the baselines (Hybrid A*, OMPL); the model-based planner uses
+    :func:`sampling_region`.
+    """
+    if scenario.bounds is not None:
+        return scenario.bounds
+    pts = np.vstack([scenario.start[:2], scenario.parked_poses()[:, :2], *scenario.obstacles])
+    lo, hi = pts.min(axis=0) - pad, pts.max(axis=0) + pad
+    return float(lo[0]), float(hi[0]), float(lo[1]), float(hi[1])
