@@ -61,9 +61,9 @@ from pathlib import Path as FilePath
 import numpy as np
 import shapely
 
-from parkplan.lots import BUILTIN_LOTS, builtin_scenario
 from parkplan.result import SOURCE_RRT, Path, PlanResult
-from parkplan.scenario import Scenario, load_scenario
+from parkplan.scenario import Scenario
+from parkplan.sources import load_source
 
 #: Every field of a ``runs.jsonl`` record, in the order written.
 RECORD_FIELDS = (
@@ -184,26 +184,6 @@ _register_builtin_methods()
 
 
 # --------------------------------------------------------------------------------- scenarios
-
-
-def load_source(target: str) -> Scenario:
-    """A built-in lot by name, a scenario JSON file, or a TPCAP case CSV (by extension).
-
-    Raises
-    ------
-    ValueError
-        If ``target`` is neither a built-in name nor a readable scenario file.
-    """
-    path = FilePath(target)
-    if target in BUILTIN_LOTS and not path.exists():
-        return builtin_scenario(target)
-    if not path.is_file():
-        raise ValueError(f"{target!r} is neither a built-in scenario ({', '.join(BUILTIN_LOTS)}) nor a file")
-    if path.suffix.lower() == ".csv":
-        from parkplan.tpcap import tpcap_scenario
-
-        return tpcap_scenario(path)
-    return load_scenario(path)
 
 
 def resolve_scenarios(targets: Iterable[str], tpcap_dir: str | None = None) -> dict[str, Scenario]:

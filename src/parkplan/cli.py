@@ -7,13 +7,11 @@ Bad input ends with one line ``error: <field>: <problem>`` and exit status 2; a 
 from __future__ import annotations
 
 import sys
-from pathlib import Path
 
 import click
 
-from parkplan.lots import BUILTIN_LOTS, builtin_scenario
-from parkplan.scenario import Scenario, ScenarioError, load_scenario
-from parkplan.vehicle import TPCAP_VEHICLE, Vehicle
+from parkplan.scenario import Scenario, ScenarioError
+from parkplan.sources import load_source
 
 
 class InputError(click.ClickException):
@@ -27,39 +25,11 @@ class InputError(click.ClickException):
 
 def load_target(target: str, fmt: str | None = None, vehicle: str | None = None,
                 max_steer_deg: float | None = None) -> Scenario:
-    """A built-in lot by name, a scenario JSON file, or a TPCAP case CSV."""
-    preset = TPCAP_VEHICLE if vehicle == "tpcap" else None
+    """:func:`parkplan.sources.load_source`, with bad input as a one-line error (exit status 2)."""
     try:
-        if target in BUILTIN_LOTS and not Path(target).exists():
-            scenario = builtin_scenario(target, preset or Vehicle())
-        else:
-            path = Path(target)
-            kind = fmt or ("tpcap" if path.suffix.lower() == ".csv" else "json")
-            if not path.exists():
-                raise ScenarioError(
-                    f"{target}: no such file (built-in scenarios: {', '.join(BUILTIN_LOTS)})"
-                )
-            if kind == "tpcap":
-                from parkplan.tpcap import tpcap_scenario
-
-                scenario = tpcap_scenario(path, preset or TPCAP_VEHICLE)
-            else:
-                scenario = load_scenario(path)
-                if preset is not None:
-                    scenario = _with_vehicle(scenario, preset)
-        if max_steer_deg is not None:
-            from dataclasses import replace
-
-            scenario = _with_vehicle(scenario, replace(scenario.vehicle, max_steer_deg=max_steer_deg))
-        return scenario
+        return load_source(target, fmt, vehicle, max_steer_deg)
     except (ScenarioError, ValueError) as err:
         raise InputError(str(err)) from None
-
-
-def _with_vehicle(scenario: Scenario, vehicle: Vehicle) -> Scenario:
-    from dataclasses import replace
-
-    return replace(scenario, vehicle=vehicle)
 
 
 @click.group()
