@@ -66,18 +66,31 @@ class CollisionModel(NamedTuple):
 def _cell_lists(boxes: np.ndarray, origin: np.ndarray, cell: float, shape: tuple[int, int]):
     """CSR lists of the items whose boxes (K, 4: xmin, ymin, xmax, ymax) overlap each cell."""
     nx, ny = shape
-    per_cell: list[list[int]] = [[] for _ in range(nx * ny)]
-    for k, (x0, y0, x1, y1) in enumerate(boxes):
-        i0 = max(0, int(math.floor((x0 - origin[0]) / cell)))
-        i1 = min(nx - 1, int(math.floor((x1 - origin[0]) / cell)))
-        j0 = max(0, int(math.floor((y0 - origin[1]) / cell)))
-        j1 = min(ny - 1, int(math.floor((y1 - origin[1]) / cell)))
-        for j in range(j0, j1 + 1):
-            for i in range(i0, i1 + 1):
-                per_cell[j * nx + i].append(k)
+    boxes = np.asarray(boxes, dtype=float).reshape(-1, 4)
+    i0 = np.maximum(0, np.floor((boxes[:, 0] - origin[0]) / cell)).astype(np.int64)
+    i1 = np.minimum(nx - 1, np.floor((boxes[:, 2] - origin[0]) / cell)).astype(np.int64)
+    j0 = np.maximum(0, np.floor((boxes[:, 1] - origin[1]) / cell)).astype(np.int64)
+    j1 = np.minimum(ny - 1, np.floor((boxes[:, 3] - origin[1]) / cell)).astype(np.int64)
+    return _fill_cells(i0, i1, j0, j1, nx, ny)
+
+
+@njit(cache=True)
+def _fill_cells(i0, i1, j0, j1, nx: int, ny: int):
+    """CSR of item k listed in cells [i0[k], i1[k]] x [j0[k], j1[k]], ascending per cell."""
     start = np.zeros(nx * ny + 1, dtype=np.int64)
-    start[1:] = np.cumsum([len(c) for c in per_cell])
-    items = np.fromiter((k for c in per_cell for k in c), dtype=np.int64, count=int(start[-1]))
+    for k in range(i0.shape[0]):
+        for j in range(j0[k], j1[k] + 1):
+            for i in range(i0[k], i1[k] + 1):
+                start[j * nx + i + 1] += 1
+    for c in range(nx * ny):
+        start[c + 1] += start[c]
+    items = np.empty(start[-1], dtype=np.int64)
+    fill = start[:-1].copy()
+    for k in range(i0.shape[0]):
+        for j in range(j0[k], j1[k] + 1):
+            for i in range(i0[k], i1[k] + 1):
+                items[fill[j * nx + i]] = k
+                fill[j * nx + i] += 1
     return start, items
 
 
@@ -88,6 +101,7 @@ def build_model(
     margin: float = 0.0,
     resolution: float = 0.05,
     cell_size: float = 1.0,
+    clearance: bool = True,
 ) -> CollisionModel:
     """Build the arrays of a :class:`CollisionModel`.
 
@@ -105,6 +119,9 @@ def build_model(
         Largest travel of any body point between two samples of a motion [m].
     cell_size : float
         Broad-phase cell edge [m]; enlarged if the grid would exceed ``MAX_GRID_CELLS``.
+    clearance : bool
+        Build the clearance field of the quick accept test (a few ms; worth it for a search, not
+        for a one-off check of a few poses). Without it every query takes the exact test.
     """
     if not resolution > 0:
         raise ValueError(f"resolution: must be positive, got {resolution!r}")
@@ -142,7 +159,8 @@ def build_model(
     body = np.array(
         [vehicle.rear_overhang, vehicle.length - vehicle.rear_overhang, 0.5 * vehicle.width, margin]
     )
-    clear, clear_grid = _clearance_field(edges, verts, poly_start, b, polys)
+    clear, clear_grid = _clearance_field(edges, verts, poly_start, b, polys) if clearance else (
+        np.zeros((0, 0)), np.zeros(3))  # fmt: skip
     return CollisionModel(
         edges=np.ascontiguousarray(edges),
         verts=np.ascontiguousarray(verts),
@@ -165,6 +183,8 @@ def build_model(
 #: Cell edge of the clearance field [m], and the most cells it may have.
 CLEAR_CELL = 0.1
 MAX_CLEAR_CELLS = 1 << 22
+#: Margin of the clearance field around the obstacles [m]; beyond it the exact test decides.
+CLEAR_PAD = 3.0
 #: Discs covering the body rectangle in the quick accept test.
 N_DISCS = 5
 
@@ -175,8 +195,8 @@ def _clearance_field(edges, verts, poly_start, bounds, polys) -> tuple[np.ndarra
 
     if len(polys) == 0:
         return np.zeros((0, 0)), np.zeros(3)
-    lo = verts.min(axis=0) - 10.0
-    hi = verts.max(axis=0) + 10.0
+    lo = verts.min(axis=0) - CLEAR_PAD
+    hi = verts.max(axis=0) + CLEAR_PAD
     if np.all(np.isfinite(bounds)):  # only the region the car may enter matters
         lo = np.maximum(lo, [bounds[0] - 1.0, bounds[2] - 1.0])
         hi = np.minimum(hi, [bounds[1] + 1.0, bounds[3] + 1.0])
@@ -201,48 +221,86 @@ def _clearance_field(edges, verts, poly_start, bounds, polys) -> tuple[np.ndarra
 
 @njit(cache=True)
 def _occupancy(edges, verts, poly_start, x0, y0, h, nx, ny) -> np.ndarray:
-    """Cells whose square meets an obstacle: crossed by an edge, or with the centre inside."""
+    """Cells whose square meets an obstacle: crossed by an edge, or with the centre inside.
+
+    Row by row: an edge is tested only against the cells of a row near its crossing of that
+    row, and a polygon's inside is filled between its sorted crossings of the row's centre line
+    (the crossing-number rule of :func:`_point_in_polygon`, for a whole row at once).
+    """
     occ = np.zeros((ny, nx), dtype=np.bool_)
     half = 0.5 * h
     for e in range(edges.shape[0]):
         ax, ay, bx, by = edges[e, 0], edges[e, 1], edges[e, 2], edges[e, 3]
-        i0 = max(0, int(math.floor((min(ax, bx) - x0) / h)))
-        i1 = min(nx - 1, int(math.floor((max(ax, bx) - x0) / h)))
         j0 = max(0, int(math.floor((min(ay, by) - y0) / h)))
         j1 = min(ny - 1, int(math.floor((max(ay, by) - y0) / h)))
         for j in range(j0, j1 + 1):
+            lo_y = y0 + j * h - 1e-9 * h
+            hi_y = y0 + (j + 1) * h + 1e-9 * h
+            t0, t1 = 0.0, 1.0
+            if by != ay:  # the part of the edge inside the row's band
+                ta = (lo_y - ay) / (by - ay)
+                tb = (hi_y - ay) / (by - ay)
+                t0 = max(0.0, min(ta, tb))
+                t1 = min(1.0, max(ta, tb))
+            xa = ax + t0 * (bx - ax)
+            xb = ax + t1 * (bx - ax)
+            i0 = max(0, int(math.floor((min(xa, xb) - x0) / h)) - 1)
+            i1 = min(nx - 1, int(math.floor((max(xa, xb) - x0) / h)) + 1)
             cy = y0 + (j + 0.5) * h
             for i in range(i0, i1 + 1):
                 cx = x0 + (i + 0.5) * h
-                if _segment_hits_box(ax - cx, ay - cy, bx - cx, by - cy, half, half):
+                if not occ[j, i] and _segment_hits_box(ax - cx, ay - cy, bx - cx, by - cy, half, half):
                     occ[j, i] = True
+    xc = np.empty(verts.shape[0])
     for p in range(poly_start.shape[0] - 1):
         a, b = poly_start[p], poly_start[p + 1]
-        xs = verts[a:b, 0]
-        ys = verts[a:b, 1]
-        i0 = max(0, int(math.floor((xs.min() - x0) / h)))
-        i1 = min(nx - 1, int(math.floor((xs.max() - x0) / h)))
-        j0 = max(0, int(math.floor((ys.min() - y0) / h)))
-        j1 = min(ny - 1, int(math.floor((ys.max() - y0) / h)))
+        j0 = max(0, int(math.floor((verts[a:b, 1].min() - y0) / h)))
+        j1 = min(ny - 1, int(math.floor((verts[a:b, 1].max() - y0) / h)))
         for j in range(j0, j1 + 1):
-            cy = y0 + (j + 0.5) * h
-            for i in range(i0, i1 + 1):
-                if not occ[j, i] and _point_in_polygon(verts, a, b, x0 + (i + 0.5) * h, cy):
-                    occ[j, i] = True
+            py = y0 + (j + 0.5) * h
+            n = 0
+            k = b - 1
+            for i in range(a, b):
+                yi, yk = verts[i, 1], verts[k, 1]
+                if (yi > py) != (yk > py):
+                    xc[n] = verts[i, 0] + (py - yi) * (verts[k, 0] - verts[i, 0]) / (yk - yi)
+                    n += 1
+                k = i
+            row = np.sort(xc[:n])
+            # A centre px is inside when an odd number of crossings lie beyond it (px < xc).
+            for m in range(0, n - 1, 2):
+                lo_i = max(0, int(math.ceil((row[n - 2 - m] - x0) / h - 0.5)) - 1)
+                hi_i = min(nx - 1, int(math.floor((row[n - 1 - m] - x0) / h - 0.5)) + 1)
+                for i in range(lo_i, hi_i + 1):
+                    cx = x0 + (i + 0.5) * h
+                    if row[n - 2 - m] <= cx < row[n - 1 - m]:
+                        occ[j, i] = True
     return occ
 
 
 @njit(cache=True)
 def _quick_free(
-    model: CollisionModel, x: float, y: float, c: float, s: float, rear: float, front: float, b: float
+    model: CollisionModel,
+    x: float,
+    y: float,
+    c: float,
+    s: float,
+    rear: float,
+    front: float,
+    b: float,
+    sweep: float = 0.0,
 ) -> bool:
-    """Do the clearance field's discs prove the rectangle free? (module docstring)."""
+    """Do the clearance field's discs prove the rectangle free? (module docstring).
+
+    With ``sweep`` > 0 the discs are grown by it: then they prove free every rectangle whose disc
+    centres lie within ``sweep`` of these (a whole motion in which no body point travels farther).
+    """
     clear = model.clear
     if clear.shape[0] == 0:
         return False
     length = front + rear
     piece = length / N_DISCS
-    r = math.sqrt((0.5 * piece) ** 2 + b * b)
+    r = math.sqrt((0.5 * piece) ** 2 + b * b) + sweep
     x0, y0, h = model.clear_grid[0], model.clear_grid[1], model.clear_grid[2]
     ny, nx = clear.shape
     for k in range(N_DISCS):
@@ -338,6 +396,16 @@ def rect_collides(model: CollisionModel, x: float, y: float, yaw: float, grow: f
             cid = j * nx + i
             for k in range(model.cell_edge_start[cid], model.cell_edge_start[cid + 1]):
                 e = model.cell_edges[k]
+                # An edge listed in several cells is tested once, in the first of them that this
+                # query visits; the rectangle's bounding box rejects most edges before rotating.
+                ex0 = min(edges[e, 0], edges[e, 2])
+                ey0 = min(edges[e, 1], edges[e, 3])
+                if (max(i0, int(math.floor((ex0 - gx0) / cell))) != i
+                        or max(j0, int(math.floor((ey0 - gy0) / cell))) != j):  # fmt: skip
+                    continue
+                if (ex0 > cx + ex or ey0 > cy + ey or max(edges[e, 0], edges[e, 2]) < cx - ex
+                        or max(edges[e, 1], edges[e, 3]) < cy - ey):  # fmt: skip
+                    continue
                 ux = edges[e, 0] - cx
                 uy = edges[e, 1] - cy
                 vx = edges[e, 2] - cx
@@ -382,14 +450,45 @@ def body_travel(model: CollisionModel, kappa: float, s: float) -> float:
 
 
 @njit(cache=True)
-def motion_free(model: CollisionModel, x: float, y: float, yaw: float, kappa: float, s: float) -> bool:
-    """Is the whole swept footprint of the arc (kappa, s) from this pose free? (module docstring)."""
+def _sweep_quick_free(
+    model: CollisionModel, x: float, y: float, yaw: float, grow: float, travel: float
+) -> bool:
+    """Does one look-up prove the whole motion free? Every sample's grown rectangle lies in the
+    start's discs grown by ``travel`` (no body point moves farther), and in the bounds grown alike."""
+    rear = model.body[0] + grow
+    front = model.body[1] + grow
+    b = model.body[2] + grow
+    c = math.cos(yaw)
+    s = math.sin(yaw)
+    a = 0.5 * (front + rear)
+    off = 0.5 * (front - rear)
+    cx = x + c * off
+    cy = y + s * off
+    ex = abs(c) * a + abs(s) * b + travel
+    ey = abs(s) * a + abs(c) * b + travel
+    bd = model.bounds
+    if cx - ex < bd[0] or cx + ex > bd[1] or cy - ey < bd[2] or cy + ey > bd[3]:
+        return False
+    return _quick_free(model, x, y, c, s, rear, front, b, travel)
+
+
+@njit(cache=True)
+def motion_free(
+    model: CollisionModel, x: float, y: float, yaw: float, kappa: float, s: float, start_free: bool = False
+) -> bool:
+    """Is the whole swept footprint of the arc (kappa, s) from this pose free? (module docstring).
+
+    ``start_free`` says the start's grown rectangle is already known free: in a run of equal
+    motions each one's start is the previous one's end, tested with the same growth.
+    """
     travel = body_travel(model, kappa, s)
     n = max(1, int(math.ceil(travel / model.resolution - 1e-12)))
     grow = model.body[3] + 0.5 * travel / n
+    if _sweep_quick_free(model, x, y, yaw, grow, travel):
+        return True
     # The end is likeliest to collide: test it first, then the start and the samples between.
     ex, ey, eyaw = arc_step(x, y, yaw, kappa, s)
-    if rect_collides(model, ex, ey, eyaw, grow) or rect_collides(model, x, y, yaw, grow):
+    if rect_collides(model, ex, ey, eyaw, grow) or (not start_free and rect_collides(model, x, y, yaw, grow)):
         return False
     ds = s / n
     px, py, pyaw = x, y, yaw
@@ -425,6 +524,8 @@ class CollisionChecker:
         Safety margin around the body [m].
     resolution : float
         Swept-motion resolution [m] (see module docstring).
+    clearance : bool
+        Build the quick accept's clearance field (see :func:`build_model`).
 
     Examples
     --------
@@ -445,9 +546,10 @@ class CollisionChecker:
         bounds: tuple[float, float, float, float] | None = None,
         margin: float = 0.0,
         resolution: float = 0.05,
+        clearance: bool = True,
     ) -> None:
         self.vehicle = vehicle
-        self.model = build_model(obstacles, vehicle, bounds, margin, resolution)
+        self.model = build_model(obstacles, vehicle, bounds, margin, resolution, clearance=clearance)
 
     def pose_free(self, poses: np.ndarray) -> np.ndarray:
         """Boolean array: which of the poses (N, 3) are collision-free."""

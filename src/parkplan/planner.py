@@ -236,7 +236,11 @@ def _fits(checker: CollisionChecker | None, local: Scenario, s: PlannerSettings)
 
 def _tree_to_frame(tree: TargetTree, frame: np.ndarray) -> TargetTree:
     """The target tree with every pose mapped out of ``frame`` (for plots and results)."""
-    lines = tuple(replace(line, poses=poses_from(frame, line.poses)) for line in tree.lines)
+    if not tree.lines:
+        return replace(tree, goal=poses_from(frame, tree.goal)[0])
+    moved = poses_from(frame, np.vstack([line.poses for line in tree.lines]))  # one call for all lines
+    cuts = np.cumsum([len(line.poses) for line in tree.lines])[:-1]
+    lines = tuple(replace(line, poses=p) for line, p in zip(tree.lines, np.split(moved, cuts), strict=True))
     return replace(tree, goal=poses_from(frame, tree.goal)[0], lines=lines)
 
 

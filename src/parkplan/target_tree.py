@@ -213,19 +213,21 @@ def handover(packed: PackedTree, vehicle: Vehicle, gap: float) -> PackedTree:
     if gap <= 0:
         return packed
     keep = np.ones(len(packed.conn_poses), dtype=bool)
-    for goal in np.unique(packed.conn_goal, axis=0):
-        grown = CollisionChecker([vehicle.footprint(goal, margin=gap)], vehicle)
+    ends = packed.line_poses[np.arange(len(packed.line_len)), packed.line_len - 1]
+    for goal in {tuple(end) for end in ends}:  # each parked pose (facing) once
+        grown = CollisionChecker([vehicle.footprint(np.array(goal), margin=gap)], vehicle, clearance=False)
         mine = np.all(packed.conn_goal == goal, axis=1)
-        keep &= ~mine | grown.pose_free(packed.conn_poses)
+        keep[mine] = grown.pose_free(packed.conn_poses[mine])
     return packed.restricted(keep) if keep.any() and keep[packed.order].any() else packed
 
 
+@njit(cache=True)
 def _relative_goal(nodes: np.ndarray, goals: np.ndarray) -> np.ndarray:
     """Each node's line end in the node's frame, node^-1 * goal: replaying the line from A ends at A * rel."""
     rel = np.empty_like(nodes)
-    for i, ((x, y, yaw), g) in enumerate(zip(nodes, goals, strict=True)):
-        ix, iy, iyaw = inverse(x, y, yaw)
-        rel[i] = compose(ix, iy, iyaw, g[0], g[1], g[2])
+    for i in range(nodes.shape[0]):
+        ix, iy, iyaw = inverse(nodes[i, 0], nodes[i, 1], nodes[i, 2])
+        rel[i, 0], rel[i, 1], rel[i, 2] = compose(ix, iy, iyaw, goals[i, 0], goals[i, 1], goals[i, 2])
     return rel
 
 
@@ -235,7 +237,7 @@ def free_run(
 ) -> int:
     """How many consecutive motions (kappa, s) from this pose are collision-free (at most n_max)."""
     for i in range(n_max):
-        if not motion_free(model, x, y, yaw, kappa, s):
+        if not motion_free(model, x, y, yaw, kappa, s, i > 0):  # its start was the last one's end
             return i
         x, y, yaw = arc_step(x, y, yaw, kappa, s)
     return n_max
@@ -278,8 +280,11 @@ def shortest_transition(
     px, py, pyaw = x, y, yaw
     for m in range(n_trans + 1):
         run = _run_at_least(model, px, py, pyaw, kappa, s, best + 1)
-        if run == best + 1:
-            best = free_run(model, px, py, pyaw, kappa, s, max_arc)
+        if run == best + 1:  # motions 0..best are free: count on from there
+            qx, qy, qyaw = px, py, pyaw
+            for _ in range(run):
+                qx, qy, qyaw = arc_step(qx, qy, qyaw, kappa, s)
+            best = run + free_run(model, qx, qy, qyaw, kappa, s, max_arc - run)
             if best == max_arc:
                 return m, best
         px, py, pyaw = arc_step(px, py, pyaw, t_kappa, s)
@@ -296,17 +301,21 @@ def shortest_transition(
 
 def _drive(start: np.ndarray, segments: list[tuple[float, int, int]], step: float):
     """Drive-out poses and motions for segments (kappa, direction, motions)."""
-    poses = [np.asarray(start, dtype=float)]
-    dirs: list[int] = []
-    kappas: list[float] = []
-    x, y, yaw = poses[0]
-    for kappa, direction, n in segments:
-        for _ in range(n):
-            x, y, yaw = arc_step(x, y, yaw, kappa, direction * step)
-            poses.append(np.array([x, y, yaw]))
-            dirs.append(direction)
-            kappas.append(kappa)
-    return np.array(poses), np.array(dirs, dtype=np.int64), np.array(kappas)
+    kappas = np.concatenate([np.full(n, float(k)) for k, _, n in segments] + [np.zeros(0)])
+    dirs = np.concatenate([np.full(n, d, dtype=np.int64) for _, d, n in segments] + [np.zeros(0, np.int64)])
+    return _drive_poses(np.asarray(start, dtype=float), kappas, dirs, step), dirs, kappas
+
+
+@njit(cache=True)
+def _drive_poses(start: np.ndarray, kappas: np.ndarray, dirs: np.ndarray, step: float) -> np.ndarray:
+    """Poses (n + 1, 3) of the motions (kappas[i], dirs[i] * step) from ``start``."""
+    poses = np.empty((kappas.shape[0] + 1, 3))
+    poses[0] = start
+    x, y, yaw = start[0], start[1], start[2]
+    for i in range(kappas.shape[0]):
+        x, y, yaw = arc_step(x, y, yaw, kappas[i], dirs[i] * step)
+        poses[i + 1, 0], poses[i + 1, 1], poses[i + 1, 2] = x, y, yaw
+    return poses
 
 
 def _line_from_drive_out(
