@@ -77,9 +77,11 @@ def draw_search_tree(ax, search: SearchTree, color: str = "0.6") -> None:
 
 
 def draw_path(
-    ax, path: Path, scenario: Scenario, outline_every: float = 1.5, lw: float = 1.8, outlines: bool = True
+    ax, path: Path, scenario: Scenario, outline_every: float = 1.5, lw: float = 1.8, outlines: bool = True,
+    junction: bool = True,
 ) -> None:
-    """The path coloured by direction, with the car's outline at intervals."""
+    """The path coloured by direction, with the car's outline at intervals (and the RRT / target
+    tree junction, for the model-based planner's paths)."""
     segs = np.stack((path.poses[:-1, :2], path.poses[1:, :2]), axis=1)
     colors = [FORWARD if d > 0 else REVERSE for d in path.directions]
     ax.add_collection(LineCollection(segs, colors=colors, lw=lw, zorder=5))
@@ -102,8 +104,9 @@ def draw_path(
                 zorder=4,
             )
         )
-    junction = int(np.count_nonzero(path.source == 0))
-    ax.plot(*path.poses[junction, :2], "o", color="purple", ms=5, zorder=6, label="junction RRT / tree")
+    if junction:
+        at = int(np.count_nonzero(path.source == 0))
+        ax.plot(*path.poses[at, :2], "o", color="purple", ms=5, zorder=6, label="junction RRT / tree")
 
 
 def finish(ax, title: str, scenario: Scenario | None = None) -> None:
