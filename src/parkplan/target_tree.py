@@ -273,10 +273,15 @@ def shortest_transition(
     that, the longest run M over all m, rounded down to whole node spacings T = (M // per) * per,
     and the first m whose run reaches T. A run only matters if it beats the best so far, so each m
     first checks the one motion that would beat it, which usually collides and ends the work for m.
+    Every m before the one where the best first reached T has a shorter run (at most the best so
+    far), so that m is the answer and needs no second pass.
 
     Returns (m, run length), or (-1, best) if no run reaches ``per`` motions.
     """
     best = 0
+    first_m = np.empty(n_trans + 1, dtype=np.int64)  # improvements: at m, the best became first_best
+    first_best = np.empty(n_trans + 1, dtype=np.int64)
+    n_imp = 0
     px, py, pyaw = x, y, yaw
     for m in range(n_trans + 1):
         run = _run_at_least(model, px, py, pyaw, kappa, s, best + 1)
@@ -287,15 +292,16 @@ def shortest_transition(
             best = run + free_run(model, qx, qy, qyaw, kappa, s, max_arc - run)
             if best == max_arc:
                 return m, best
+            first_m[n_imp] = m
+            first_best[n_imp] = best
+            n_imp += 1
         px, py, pyaw = arc_step(px, py, pyaw, t_kappa, s)
     need = (best // per) * per
     if need < per:
         return -1, best
-    px, py, pyaw = x, y, yaw
-    for m in range(n_trans + 1):
-        if _run_at_least(model, px, py, pyaw, kappa, s, need) == need:
-            return m, need
-        px, py, pyaw = arc_step(px, py, pyaw, t_kappa, s)
+    for q in range(n_imp):
+        if first_best[q] >= need:
+            return first_m[q], need
     return -1, best
 
 

@@ -1,0 +1,42 @@
+"""The pruned transition search of the target trees gives exactly what trying every length gives."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from parkplan.collision import CollisionChecker
+from parkplan.lots import echelon_lot, parallel_lot, perpendicular_lot
+from parkplan.target_tree import free_run, shortest_transition
+from parkplan.vehicle import arc_step
+
+
+def brute_transition(model, x, y, yaw, t_kappa, kappa, s, n_trans, max_arc, per):
+    """The rule of :func:`shortest_transition` by trying every transition length m."""
+    runs = []
+    for _ in range(n_trans + 1):
+        runs.append(free_run(model, x, y, yaw, kappa, s, max_arc))
+        x, y, yaw = arc_step(x, y, yaw, t_kappa, s)
+    runs = np.array(runs)
+    if (runs == max_arc).any():
+        return int(np.argmax(runs == max_arc)), max_arc
+    need = (runs.max() // per) * per
+    if need < per:
+        return -1, int(runs.max())
+    return int(np.argmax(runs >= need)), int(need)
+
+
+@pytest.mark.parametrize("lot", [perpendicular_lot, parallel_lot, echelon_lot])
+def test_pruned_search_matches_brute_force(lot) -> None:
+    sc = lot()
+    v = sc.vehicle
+    model = CollisionChecker(sc.obstacles, v, sc.bounds).model
+    rng = np.random.default_rng(7)
+    for direction in (1, -1):
+        for steer in np.radians(np.arange(-30, 31, 6)):
+            kappa = math.tan(steer) / v.wheelbase
+            t_kappa = rng.choice([0.0, v.max_curvature, -v.max_curvature])
+            args = (*sc.goal, t_kappa, kappa, direction * v.step, 40, 100, 20)
+            assert shortest_transition(model, *args) == brute_transition(model, *args)
