@@ -191,8 +191,6 @@ N_DISCS = 5
 
 def _clearance_field(edges, verts, poly_start, bounds, polys) -> tuple[np.ndarray, np.ndarray]:
     """The conservative clearance grid of the quick accept test (module docstring)."""
-    from scipy.ndimage import distance_transform_edt
-
     if len(polys) == 0:
         return np.zeros((0, 0)), np.zeros(3)
     lo = verts.min(axis=0) - CLEAR_PAD
@@ -207,7 +205,7 @@ def _clearance_field(edges, verts, poly_start, bounds, polys) -> tuple[np.ndarra
     nx, ny = int(math.ceil(extent[0] / h)), int(math.ceil(extent[1] / h))
     occ = _occupancy(edges, verts, poly_start, lo[0], lo[1], h, nx, ny)
     # No occupied cell: every obstacle lies beyond the grid (handled by the edge term below).
-    dist = distance_transform_edt(~occ) * h - math.sqrt(2.0) * h if occ.any() else np.full((ny, nx), np.inf)
+    dist = np.sqrt(_squared_edt(occ)) * h - math.sqrt(2.0) * h if occ.any() else np.full((ny, nx), np.inf)
     # Obstacles beyond the grid are at least as far as the grid's edge.
     cx = np.arange(nx) + 0.5
     cy = np.arange(ny) + 0.5
@@ -217,6 +215,62 @@ def _clearance_field(edges, verts, poly_start, bounds, polys) -> tuple[np.ndarra
     clear = np.maximum(np.minimum(dist, edge), 0.0)
     clear[occ] = 0.0
     return np.ascontiguousarray(clear), np.array([lo[0], lo[1], h])
+
+
+@njit(cache=True)
+def _squared_edt(occ: np.ndarray) -> np.ndarray:
+    """Squared Euclidean distance (in cells) from each cell centre to the nearest occupied one.
+
+    Exact, in two passes (Felzenszwalb and Huttenlocher, "Distance transforms of sampled
+    functions", Theory of Computing 8, 2012): the distance along each row, then per column the
+    lower envelope of the parabolas (j - q)^2 + row_q. A few times faster than
+    ``scipy.ndimage.distance_transform_edt``, which also computes the nearest cell's indices.
+    """
+    ny, nx = occ.shape
+    big = float(nx * nx + ny * ny + 1)
+    row = np.empty((ny, nx))
+    for j in range(ny):
+        last = -1
+        for i in range(nx):
+            if occ[j, i]:
+                last = i
+            row[j, i] = big if last < 0 else float(i - last)
+        last = -1
+        for i in range(nx - 1, -1, -1):
+            if occ[j, i]:
+                last = i
+            if last >= 0 and last - i < row[j, i]:
+                row[j, i] = float(last - i)
+    out = np.empty((ny, nx))
+    v = np.empty(ny, dtype=np.int64)  # parabolas of the lower envelope
+    z = np.empty(ny + 1)  # where each starts
+    f = np.empty(ny)
+    for i in range(nx):
+        k = -1
+        for q in range(ny):
+            if row[q, i] >= big:
+                continue
+            f[q] = row[q, i] * row[q, i]
+            while k >= 0:
+                sq = ((f[q] + q * q) - (f[v[k]] + v[k] * v[k])) / (2.0 * (q - v[k]))
+                if sq <= z[k]:
+                    k -= 1
+                else:
+                    break
+            k += 1
+            v[k] = q
+            z[k] = -np.inf if k == 0 else ((f[q] + q * q) - (f[v[k - 1]] + v[k - 1] * v[k - 1])) / (
+                2.0 * (q - v[k - 1]))  # fmt: skip
+        if k < 0:
+            out[:, i] = big * big
+            continue
+        z[k + 1] = np.inf
+        m = 0
+        for q in range(ny):
+            while z[m + 1] < q:
+                m += 1
+            out[q, i] = (q - v[m]) * (q - v[m]) + f[v[m]]
+    return out
 
 
 @njit(cache=True)
