@@ -29,6 +29,7 @@ rejected while in collision (at most ``sample_tries`` tries).
 
 from __future__ import annotations
 
+import functools
 import math
 import time
 from dataclasses import dataclass, field, replace
@@ -364,3 +365,18 @@ def _join(poses, dirs, kap, target: TargetTree, line: int, node: int):
     all_kap = np.concatenate((kap, ln.kappas[node:]))
     source = np.concatenate((np.full(len(dirs), SOURCE_RRT), np.full(len(ln.directions) - node, SOURCE_TREE)))
     return np.vstack((poses, tail)), all_dirs, all_kap, source
+
+
+@functools.cache
+def warm_up() -> float:
+    """Load (or compile) the planner's kernels once per process, with a small plan; returns its seconds.
+
+    Numba loads each compiled kernel from its cache on first call (about 0.5 s for all of them on
+    this project's machine; a first-ever run compiles them, 20-60 s). Calling this first keeps
+    that one-time cost out of the times a plan reports; the CLI and the benchmarks do.
+    """
+    from parkplan.lots import echelon_lot
+
+    t0 = time.perf_counter()
+    plan(echelon_lot(), PlannerSettings(stop="early"), seed=0)
+    return time.perf_counter() - t0
