@@ -9,7 +9,9 @@ Three measurements, each printed as a table and drawn in ``docs/img/growth.png``
    perpendicular lot plus N small posts (2 cm squares) in a 0.4 m strip along the far kerb of the
    aisle, N = 10, 100, 1000, so the problem stays the same and only the obstacle count grows.
 3. Model-based planning time against the distance from the start to the slot: 10, 30, 100 m along
-   a perpendicular lot long enough to hold it.
+   a perpendicular lot long enough to hold it, with the route guide of :mod:`parkplan.region`
+   (the default; used where the route is longer than five car lengths, here at 30 and 100 m) and
+   without it (``RegionSettings(route_guide=False)``: the paper's uniform sampling).
 
 CPU time (``time.process_time``) is reported, medians over seeds. Run:
 ``python benchmarks/growth.py [--seeds N] [--out docs/img/growth.png]``.
@@ -27,6 +29,7 @@ import numpy as np
 
 from parkplan.lots import perpendicular_lot
 from parkplan.planner import ParkingPlanner, PlannerSettings
+from parkplan.region import RegionSettings
 
 
 def _cpu(fn):
@@ -69,10 +72,13 @@ def at_distance(d: float):
     return perpendicular_lot(neighbours=neighbours, start=(-d, 3.25, 0.0))
 
 
-def model_times(scenarios: dict, seeds: int, stop: str = "early") -> list[dict]:
+def model_times(
+    scenarios: dict, seeds: int, stop: str = "early", region: RegionSettings | None = None
+) -> list[dict]:
     rows = []
     for label, sc in scenarios.items():
-        settings = PlannerSettings(stop=stop, max_steps=200_000, time_limit_s=600)
+        settings = PlannerSettings(stop=stop, max_steps=200_000, time_limit_s=600,
+                                   region=region or RegionSettings())  # fmt: skip
         t_prep, planner = _cpu(lambda s=sc, st=settings: ParkingPlanner(s, st))
         planner.plan(0)
         times, steps, ok = [], [], 0
@@ -105,23 +111,28 @@ def main() -> None:
             f"  {r['label']:5d} {r['prepare_s']:.3f} {1e3 * r['median_s']:.1f} / {1e3 * r['p95_s']:.1f}"
             f"  {r['median_steps']:.0f}  ({r['success']}/{r['trials']})"
         )
-    dist = model_times({d: at_distance(d) for d in (10, 30, 100)}, args.seeds)
-    print("model-based (early stop) vs start distance: d [m], prepare [s], median / p95 [ms], steps")
-    for r in dist:
+    lots = {d: at_distance(d) for d in (10, 30, 100)}
+    dist = model_times(lots, args.seeds)
+    plain = model_times(lots, args.seeds, region=RegionSettings(route_guide=False))
+    for rows, what in ((dist, "route guide"), (plain, "no route guide")):
         print(
-            f"  {r['label']:5d} {r['prepare_s']:.3f} {1e3 * r['median_s']:.1f} / {1e3 * r['p95_s']:.1f}"
-            f"  {r['median_steps']:.0f}  ({r['success']}/{r['trials']})"
+            f"model-based (early stop, {what}) vs distance: d [m], prepare [s], median / p95 [ms], steps"
         )
+        for r in rows:
+            print(
+                f"  {r['label']:5d} {r['prepare_s']:.3f} {1e3 * r['median_s']:.1f} / {1e3 * r['p95_s']:.1f}"
+                f"  {r['median_steps']:.0f}  ({r['success']}/{r['trials']})"
+            )
     out = Path(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)
-    out.with_suffix(".json").write_text(
-        json.dumps({"per_step": steps, "obstacles": obst, "distance": dist}, indent=1)
-    )
-    _plot(steps, obst, dist, out)
+    out.with_suffix(".json").write_text(json.dumps(
+        {"per_step": steps, "obstacles": obst, "distance": dist, "distance_no_guide": plain}, indent=1
+    ))  # fmt: skip
+    _plot(steps, obst, dist, plain, out)
     print(f"wrote {out} and {out.with_suffix('.json')}")
 
 
-def _plot(steps, obst, dist, out: Path) -> None:
+def _plot(steps, obst, dist, plain, out: Path) -> None:
     import matplotlib
 
     matplotlib.use("Agg")
@@ -145,6 +156,14 @@ def _plot(steps, obst, dist, out: Path) -> None:
             ylabel="CPU time [ms]",
             title=f"model-based planner {title}",
         )
+        if rows is dist:
+            x = [r["label"] for r in plain]
+            ax.plot(x, [1e3 * r["median_s"] for r in plain], "o-", color="0.6",
+                    label="search + smoothing, median, no route guide")  # fmt: skip
+            ax.plot(x, [1e3 * r["p95_s"] for r in plain], "s--", color="0.6",
+                    label="search + smoothing, 95th pct, no route guide")  # fmt: skip
+            ax.plot(x, [1e3 * rows[0]["median_s"] * d / x[0] for d in x], ":", color="k", lw=0.8,
+                    label="linear in distance")  # fmt: skip
         ax.legend(fontsize=7)
     fig.tight_layout()
     fig.savefig(out)

@@ -295,7 +295,7 @@ def _search(planner: ParkingPlanner, rng, stats: dict) -> PlanResult:
     while status is None:
         n = min(s.batch_steps, s.max_steps - steps)
         u = rng.random(n)
-        samples = planner.region.draw(rng, (n, s.sample_tries))
+        samples = planner.region.draw(rng, (n, s.sample_tries), tree.nodes[: tree.count])
         tree.count, ptr, ran = grow(
             model, mo, tree.nodes, tree.parent, tree.direction, tree.k, tree.cost,
             tree.count, pk.conn_poses, pk.conn_rel, pk.conn_goal, pk.order, ptr,

@@ -22,34 +22,132 @@ Without bounds the box is derived in the goal frame (axes along and across the p
 
 So the planner never samples the whole plane, and the region moves with the problem (a moved,
 rotated or mirrored copy of a scenario gets the moved, rotated or mirrored region).
+
+Route guide (long routes; :class:`RouteGuide`). Uniform samples spread over a region whose area
+grows with the distance to the slot, so the few samples near the tree's frontier, which are what
+moves it on, thin out as the route gets longer; worse, the frontier node nearest to everything
+ahead is often pressed against an obstacle, where point pursuit fails (the growth kernel then
+skips it), and only a sample close to the frontier picks another node. Steps then grow with the
+square of the distance (a sampling region shaped like a corridor around the route does not help:
+its area still grows with the distance). So, once per problem, an obstacle-aware route distance
+to the goal is computed on a coarse grid of the region (Dijkstra over 8-connected cells whose
+centre has ``0.5 * width - 0.5 * cell`` clearance and lies in the region), and before each batch
+of steps the tree's progress ``p`` (the least route distance of its nodes) is taken: a share
+``guide_share`` of the batch's free-space steps draw their samples uniformly from the window of
+cells whose route distance lies in ``[p - ahead, p + behind]`` (``guide_ahead_lengths`` and
+``guide_behind_lengths`` car lengths), headings uniform; the other steps sample the whole region
+as above, so no part of the region is ever left out and a solvable problem stays solvable. The
+sampling density near the frontier no longer falls with the distance, and steps grow about
+linearly with it. The guide is used only when the window around the start would not already
+reach the goal (a route longer than ``ahead + behind``) and the grid finds a route at all;
+otherwise, as on the built-in lots, sampling is exactly the paper's.
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 import shapely
+from scipy.ndimage import distance_transform_edt
+from scipy.sparse import coo_matrix
+from scipy.sparse.csgraph import dijkstra
 
-from parkplan.frames import poses_from, poses_to
+from parkplan.frames import points_from, poses_from, poses_to
 from parkplan.scenario import Scenario, ScenarioError
 from parkplan.vehicle import Vehicle
 
 
 @dataclass(frozen=True)
 class RegionSettings:
-    """Size of the derived sampling region (module docstring); lengths in car lengths."""
+    """Size of the derived sampling region and the route guide (module docstring); lengths in car
+    lengths, ``guide_cell`` in metres.
+
+    ``route_guide=False`` samples the whole region always (the paper's random choice). The
+    guide's defaults (half the free-space steps from a window 3 car lengths ahead of and 2 behind
+    the frontier, 0.5 m cells, at most ``guide_max_cells`` cells) were chosen on the growth
+    benchmark and TPCAP cases 19 and 20 (docs/PERFORMANCE.md).
+    """
 
     pad_lengths: float = 1.5
     pad_fraction: float = 0.25
     clip_lengths: float = 1.0
     hull_redraws: int = 8
+    route_guide: bool = True
+    guide_share: float = 0.5
+    guide_ahead_lengths: float = 1.0
+    guide_behind_lengths: float = 1.0
+    guide_min_route_lengths: float = 5.0
+    guide_heading_spread: float = math.pi / 2
+    guide_cell: float = 0.5
+    guide_max_cells: int = 1 << 16
 
     def __post_init__(self) -> None:
-        for name in ("pad_lengths", "pad_fraction", "clip_lengths", "hull_redraws"):
+        for name in ("pad_lengths", "pad_fraction", "clip_lengths", "hull_redraws", "guide_ahead_lengths",
+                     "guide_behind_lengths", "guide_min_route_lengths", "guide_heading_spread"):  # fmt: skip
             if not getattr(self, name) >= 0:
                 raise ValueError(f"region.{name}: must be non-negative, got {getattr(self, name)!r}")
+        if not 0.0 <= self.guide_share <= 1.0:
+            raise ValueError(f"region.guide_share: must lie in [0, 1], got {self.guide_share!r}")
+        if not self.guide_cell > 0:
+            raise ValueError(f"region.guide_cell: must be positive, got {self.guide_cell!r}")
+        if not self.guide_max_cells >= 4:
+            raise ValueError(f"region.guide_max_cells: must be at least 4, got {self.guide_max_cells!r}")
+
+
+@dataclass(frozen=True)
+class RouteGuide:
+    """Route distance to the goal on a grid of the region's box frame (module docstring).
+
+    Cell ``(i, j)`` spans ``x0 + i * cell .. x0 + (i + 1) * cell`` and likewise in y; ``field``
+    (``ny * nx``, row j first) is the route distance [m] from the cell's centre to the goal's cell,
+    inf where the cell is blocked or cut off; ``route`` is the start cell's.
+    """
+
+    x0: float
+    y0: float
+    cell: float
+    nx: int
+    ny: int
+    field: np.ndarray
+    route: float
+    ahead: float
+    behind: float
+    share: float
+    heading: np.ndarray | None = None  # route direction per cell (towards the goal), nan at the goal
+    spread: float = math.pi
+
+    def cells_of(self, xy: np.ndarray) -> np.ndarray:
+        """Flat cell index of each point (N, 2) of the box frame, -1 outside the grid."""
+        i = np.floor((xy[:, 0] - self.x0) / self.cell)
+        j = np.floor((xy[:, 1] - self.y0) / self.cell)
+        inside = (i >= 0) & (i < self.nx) & (j >= 0) & (j < self.ny)
+        return np.where(inside, j * self.nx + i, -1).astype(np.int64)
+
+    def progress(self, xy: np.ndarray) -> float:
+        """Least route distance over points (N, 2) of the box frame (inf if none is on the route)."""
+        c = self.cells_of(xy)
+        c = c[c >= 0]
+        return float(self.field[c].min()) if len(c) else math.inf
+
+    def window(self, progress: float) -> np.ndarray:
+        """Cells whose route distance lies within ``[progress - ahead, progress + behind]``."""
+        f = self.field
+        return np.flatnonzero((f >= progress - self.ahead) & (f <= progress + self.behind))
+
+    def draw(self, rng: np.random.Generator, cells: np.ndarray, shape: tuple[int, ...]) -> np.ndarray:
+        """Poses ``shape + (3,)`` of the box frame, uniform over ``cells``, headings uniform."""
+        pick = cells[rng.integers(len(cells), size=shape)]
+        u = rng.random((*shape, 3))
+        x = self.x0 + (pick % self.nx + u[..., 0]) * self.cell
+        y = self.y0 + (pick // self.nx + u[..., 1]) * self.cell
+        if self.heading is None:
+            return np.stack((x, y, -math.pi + 2.0 * math.pi * u[..., 2]), axis=-1)
+        h = self.heading[pick]
+        h = np.where(np.isnan(h), 0.0, h)
+        yaw = h + self.spread * (2.0 * u[..., 2] - 1.0)
+        return np.stack((x, y, np.angle(np.exp(1j * yaw))), axis=-1)
 
 
 @dataclass(frozen=True)
@@ -58,7 +156,8 @@ class SamplingRegion:
 
     ``origin`` is the planning frame's pose in the box's frame (None: the box is in the planning
     frame already). ``hull`` (vertices, counter-clockwise, in the planning frame) further limits
-    the samples of a derived region.
+    the samples of a derived region. ``guide`` (in the box's frame) steers a share of the samples
+    to the tree's frontier on long routes (module docstring).
     """
 
     lo: np.ndarray
@@ -67,14 +166,23 @@ class SamplingRegion:
     is_bounds: bool = False  # the box bounds the car (not only the samples)
     hull: np.ndarray | None = None
     redraws: int = 0
+    guide: RouteGuide | None = None
 
-    def draw(self, rng: np.random.Generator, shape: tuple[int, ...]) -> np.ndarray:
+    def draw(
+        self, rng: np.random.Generator, shape: tuple[int, ...], tree: np.ndarray | None = None
+    ) -> np.ndarray:
         """Samples ``shape + (3,)`` in the planning frame: one ``rng.random`` call for the box, and
-        more only to redraw samples outside the hull."""
+        more only to redraw samples outside the hull, and, with a guide and the tree's nodes
+        ``tree`` (N, 3), to draw the guided share: rows ``out[i]`` (the tries of one step) taken
+        wholly from the window around the tree's frontier."""
         out = self._box(rng.random((*shape, 3)))
-        if self.hull is None:
-            return out
-        flat = out.reshape(-1, 3)
+        if self.hull is not None:
+            self._redraw_outside_hull(rng, out.reshape(-1, 3))
+        if self.guide is not None and tree is not None and len(shape) > 0:
+            self._guided(rng, out, tree)
+        return np.ascontiguousarray(out)
+
+    def _redraw_outside_hull(self, rng: np.random.Generator, flat: np.ndarray) -> None:
         hull = shapely.Polygon(self.hull)
         outside = ~shapely.contains_xy(hull, flat[:, 0], flat[:, 1])
         for _ in range(self.redraws):
@@ -83,16 +191,28 @@ class SamplingRegion:
             again = self._box(rng.random((int(outside.sum()), 3)))
             flat[outside] = again
             outside[outside] = ~shapely.contains_xy(hull, again[:, 0], again[:, 1])
-        return np.ascontiguousarray(out)
+
+    def _guided(self, rng: np.random.Generator, out: np.ndarray, tree: np.ndarray) -> None:
+        """Replace the guided share of the rows of ``out`` by samples of the frontier's window."""
+        g = self.guide
+        xy = tree[:, :2] if self.origin is None else points_from(self.origin, tree[:, :2])
+        cells = g.window(g.progress(xy))
+        rows = np.flatnonzero(rng.random(out.shape[0]) < g.share)
+        if len(cells) == 0 or len(rows) == 0:
+            return
+        out[rows] = self._to_planning(g.draw(rng, cells, (len(rows), *out.shape[1:-1])))
 
     def _box(self, u: np.ndarray) -> np.ndarray:
         """Box samples from uniform numbers ``u`` (..., 3) in [0, 1), mapped to the planning frame."""
         lo = np.array([self.lo[0], self.lo[1], -math.pi])
         hi = np.array([self.hi[0], self.hi[1], math.pi])
-        box = lo + (hi - lo) * u
+        return self._to_planning(lo + (hi - lo) * u)
+
+    def _to_planning(self, box: np.ndarray) -> np.ndarray:
+        """Poses (..., 3) of the box's frame in the planning frame."""
         if self.origin is None:
             return box
-        return np.ascontiguousarray(poses_to(self.origin, box.reshape(-1, 3)).reshape(u.shape))
+        return np.ascontiguousarray(poses_to(self.origin, box.reshape(-1, 3)).reshape(box.shape))
 
     def holds(self, vehicle: Vehicle, pose: np.ndarray) -> bool:
         """Does the body at ``pose`` (planning frame) lie inside the box (touching allowed)?"""
@@ -115,12 +235,19 @@ def sampling_region(
     world: Scenario, local: Scenario, settings: RegionSettings | None = None
 ) -> SamplingRegion:
     """The sampling region of ``local`` (``world`` expressed in the goal frame), see module docstring."""
+    s = settings or RegionSettings()
+    region = _region(world, local, s)
+    if not s.route_guide:
+        return region
+    return replace(region, guide=route_guide(region, local, s))
+
+
+def _region(world: Scenario, local: Scenario, s: RegionSettings) -> SamplingRegion:
     if world.bounds is not None:
         xmin, xmax, ymin, ymax = world.bounds
         return SamplingRegion(np.array([xmin, ymin]), np.array([xmax, ymax]), world.goal.copy(), True)
     if world.meta.get("bounds_box") is not None:
         return _box_region(world)
-    s = settings or RegionSettings()
     length = local.vehicle.length
     ends = np.vstack((local.start[:2], local.goal[:2]))
     pad = s.pad_lengths * length + s.pad_fraction * float(np.hypot(*(ends[0] - ends[1])))
@@ -153,6 +280,101 @@ def _box_region(world: Scenario) -> SamplingRegion:
         raise ScenarioError("bounds_box: must be a rectangle with counter-clockwise corners")
     frame = np.array([box[0, 0], box[0, 1], math.atan2(a[1], a[0])])
     return SamplingRegion(np.zeros(2), size, poses_to(frame, world.goal)[0], True)
+
+
+def route_guide(region: SamplingRegion, local: Scenario, settings: RegionSettings) -> RouteGuide | None:
+    """The route guide of ``region`` for ``local`` (module docstring), or None where it is not used."""
+    s, v = settings, local.vehicle
+    size = region.hi - region.lo
+    cell = max(s.guide_cell, math.sqrt(float(np.prod(size)) / s.guide_max_cells))
+    nx, ny = (max(int(math.ceil(float(n) / cell)), 1) for n in size)
+    to_box = (lambda p: p) if region.origin is None else (lambda p: points_from(region.origin, p))
+    passable = _clearance(region, [to_box(p) for p in local.obstacles], nx, ny, cell) >= 0.5 * v.width
+    if region.hull is not None:
+        i, j = np.meshgrid(np.arange(nx), np.arange(ny))
+        cx, cy = region.lo[0] + (i.ravel() + 0.5) * cell, region.lo[1] + (j.ravel() + 0.5) * cell
+        passable &= shapely.contains_xy(shapely.Polygon(to_box(region.hull)), cx, cy)
+    guide = RouteGuide(float(region.lo[0]), float(region.lo[1]), cell, nx, ny, np.zeros(0), 0.0,
+                       s.guide_ahead_lengths * v.length, s.guide_behind_lengths * v.length, s.guide_share,
+                       spread=min(s.guide_heading_spread, math.pi))  # fmt: skip
+    ends = guide.cells_of(to_box(np.vstack((local.start[:2], local.goal[:2]))))
+    if np.any(ends < 0):
+        return None
+    passable[ends] = True
+    field = _route_field(passable, nx, ny, cell, int(ends[1]))
+    route = float(field[ends[0]])
+    if not math.isfinite(route) or route <= s.guide_min_route_lengths * v.length:
+        return None
+    heading = None if s.guide_heading_spread >= math.pi else _downhill(field, nx, ny)
+    return replace(guide, field=field, route=route, heading=heading)
+
+
+def _downhill(field: np.ndarray, nx: int, ny: int) -> np.ndarray:
+    """Direction [rad] from each cell to its neighbour of least route distance (nan if none is less)."""
+    f = np.pad(field.reshape(ny, nx), 1, constant_values=np.inf)
+    best = f[1:-1, 1:-1].copy()
+    out = np.full((ny, nx), np.nan)
+    for dj in (-1, 0, 1):
+        for di in (-1, 0, 1):
+            if di == 0 and dj == 0:
+                continue
+            nb = f[1 + dj : 1 + dj + ny, 1 + di : 1 + di + nx]
+            better = nb < best
+            best = np.where(better, nb, best)
+            out[better] = math.atan2(dj, di)
+    return out.ravel()
+
+
+def _clearance(
+    region: SamplingRegion, obstacles: list[np.ndarray], nx: int, ny: int, cell: float
+) -> np.ndarray:
+    """Each cell centre's distance [m] to the nearest cell an obstacle's boundary passes through
+    (its edges sampled half a cell apart; a lower bound, up to half a cell diagonal, on the distance
+    to the obstacle) and, for a bounds box, to the box's edges. An obstacle's inside is enclosed by
+    such cells, so the route never enters it."""
+    occupied = np.zeros((ny, nx), dtype=bool)
+    x0, y0 = float(region.lo[0]), float(region.lo[1])
+    if obstacles:
+        a = np.vstack(obstacles)
+        b = np.vstack([np.roll(p, -1, axis=0) for p in obstacles])
+        n = np.ceil(np.hypot(*(b - a).T) / (0.5 * cell)).astype(np.int64) + 1
+        first = np.repeat(np.cumsum(n) - n, n)
+        t = (np.arange(int(n.sum())) - first) / np.repeat(n - 1, n)
+        _mark(occupied, np.repeat(a, n, axis=0) + t[:, None] * np.repeat(b - a, n, axis=0), x0, y0, cell)
+    out = np.full((ny, nx), np.inf) if not occupied.any() else distance_transform_edt(~occupied) * cell
+    if region.is_bounds:
+        i, j = np.meshgrid(np.arange(nx), np.arange(ny))
+        cx, cy = x0 + (i + 0.5) * cell, y0 + (j + 0.5) * cell
+        edge = np.minimum.reduce([cx - x0, region.hi[0] - cx, cy - y0, region.hi[1] - cy])
+        out = np.minimum(out, edge)
+    return out.ravel()
+
+
+def _mark(grid: np.ndarray, pts: np.ndarray, x0: float, y0: float, cell: float) -> None:
+    """Set the cells of ``grid`` (ny, nx) that hold points ``pts`` (N, 2); points outside are ignored."""
+    i = np.floor((pts[:, 0] - x0) / cell).astype(np.int64)
+    j = np.floor((pts[:, 1] - y0) / cell).astype(np.int64)
+    ok = (i >= 0) & (i < grid.shape[1]) & (j >= 0) & (j < grid.shape[0])
+    grid[j[ok], i[ok]] = True
+
+
+def _route_field(passable: np.ndarray, nx: int, ny: int, cell: float, goal: int) -> np.ndarray:
+    """Route distance [m] from every cell to cell ``goal`` over 8-connected passable cells."""
+    idx = np.arange(nx * ny).reshape(ny, nx)
+    ok = passable.reshape(ny, nx)
+    rows, cols, weights = [], [], []
+    for dj, di in ((0, 1), (1, 0), (1, 1), (1, -1)):
+        a = idx[: ny - dj, max(-di, 0) : nx - max(di, 0)]
+        b = idx[dj:, max(di, 0) : nx - max(-di, 0)] if di >= 0 else idx[dj:, : nx + di]
+        both = ok.ravel()[a] & ok.ravel()[b]
+        rows.append(a[both])
+        cols.append(b[both])
+        weights.append(np.full(int(both.sum()), cell * math.hypot(di, dj)))
+    graph = coo_matrix((np.concatenate(weights), (np.concatenate(rows), np.concatenate(cols))),
+                       shape=(nx * ny, nx * ny)).tocsr()  # fmt: skip
+    field = dijkstra(graph, directed=False, indices=goal)
+    field[~passable] = np.inf
+    return field
 
 
 def box_around(scenario: Scenario, pad: float) -> tuple[float, float, float, float]:
