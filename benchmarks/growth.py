@@ -115,9 +115,7 @@ def main() -> None:
     dist = model_times(lots, args.seeds)
     plain = model_times(lots, args.seeds, region=RegionSettings(route_guide=False))
     for rows, what in ((dist, "route guide"), (plain, "no route guide")):
-        print(
-            f"model-based (early stop, {what}) vs distance: d [m], prepare [s], median / p95 [ms], steps"
-        )
+        print(f"model-based (early stop, {what}) vs distance: d [m], prepare [s], median / p95 [ms], steps")
         for r in rows:
             print(
                 f"  {r['label']:5d} {r['prepare_s']:.3f} {1e3 * r['median_s']:.1f} / {1e3 * r['p95_s']:.1f}"

@@ -30,17 +30,21 @@ ahead is often pressed against an obstacle, where point pursuit fails (the growt
 skips it), and only a sample close to the frontier picks another node. Steps then grow with the
 square of the distance (a sampling region shaped like a corridor around the route does not help:
 its area still grows with the distance). So, once per problem, an obstacle-aware route distance
-to the goal is computed on a coarse grid of the region (Dijkstra over 8-connected cells whose
-centre has ``0.5 * width - 0.5 * cell`` clearance and lies in the region), and before each batch
-of steps the tree's progress ``p`` (the least route distance of its nodes) is taken: a share
-``guide_share`` of the batch's free-space steps draw their samples uniformly from the window of
-cells whose route distance lies in ``[p - ahead, p + behind]`` (``guide_ahead_lengths`` and
-``guide_behind_lengths`` car lengths), headings uniform; the other steps sample the whole region
-as above, so no part of the region is ever left out and a solvable problem stays solvable. The
-sampling density near the frontier no longer falls with the distance, and steps grow about
-linearly with it. The guide is used only when the window around the start would not already
-reach the goal (a route longer than ``ahead + behind``) and the grid finds a route at all;
-otherwise, as on the built-in lots, sampling is exactly the paper's.
+to the goal is computed on a coarse grid of the region (Dijkstra over 8-connected cells of the
+region whose centre is half the car's width from every cell an obstacle's boundary or the bounds
+box's edge passes through), and before each batch of steps the tree's progress ``p`` (the least
+route distance of its nodes) is taken: a share ``guide_share`` of the batch's free-space steps
+draw their samples uniformly from the window of cells whose route distance lies in
+``[p - ahead, p + behind]`` (``guide_ahead_lengths`` and ``guide_behind_lengths`` car lengths),
+headings within ``guide_heading_spread`` of the route's direction in the cell (towards the goal);
+the other steps sample the whole region as above (headings uniform), so no part of the region
+or heading is ever left out and a solvable problem stays solvable. The sampling density near the
+frontier no longer falls with the distance, and steps grow about linearly with it. The guide is
+used only on long routes (a grid route longer than ``guide_min_route_lengths`` car lengths) that
+the grid finds at all; otherwise, as on the built-in lots (routes of 2-3 car lengths), sampling
+is exactly the paper's, sample for sample. The grid lives in the box's frame, like the box, so a
+moved copy gets the same guide up to rounding (an obstacle edge exactly on a cell line may mark
+either side).
 """
 
 from __future__ import annotations
@@ -65,9 +69,10 @@ class RegionSettings:
     lengths, ``guide_cell`` in metres.
 
     ``route_guide=False`` samples the whole region always (the paper's random choice). The
-    guide's defaults (half the free-space steps from a window 3 car lengths ahead of and 2 behind
-    the frontier, 0.5 m cells, at most ``guide_max_cells`` cells) were chosen on the growth
-    benchmark and TPCAP cases 19 and 20 (docs/PERFORMANCE.md).
+    guide's defaults (half the free-space steps from a window one car length either side of the
+    frontier, headings within 90 deg of the route, 0.5 m cells (larger beyond
+    ``guide_max_cells`` cells), routes over five car lengths) were chosen on the growth benchmark
+    and checked on TPCAP cases 10, 11, 19 and 20 (docs/PERFORMANCE.md).
     """
 
     pad_lengths: float = 1.5
