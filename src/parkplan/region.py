@@ -142,7 +142,9 @@ class RouteGuide:
         return np.flatnonzero((f >= progress - self.ahead) & (f <= progress + self.behind))
 
     def draw(self, rng: np.random.Generator, cells: np.ndarray, shape: tuple[int, ...]) -> np.ndarray:
-        """Poses ``shape + (3,)`` of the box frame, uniform over ``cells``, headings uniform."""
+        """Poses ``shape + (3,)`` of the box frame, uniform over ``cells``; headings uniform without
+        ``heading``, else uniform within ``spread`` of the cell's route direction (the goal's cell,
+        which has none, takes direction 0)."""
         pick = cells[rng.integers(len(cells), size=shape)]
         u = rng.random((*shape, 3))
         x = self.x0 + (pick % self.nx + u[..., 0]) * self.cell
