@@ -23,7 +23,8 @@ the stats report it (``slot_class``, ``slot_source``: "file" or "classifier", an
 
 Choices where the paper is silent (all in :class:`PlannerSettings`): goal tolerance 0.1 m and
 2 deg; point pursuit's steering grid 1 deg; swept-footprint resolution 0.05 m; free-space samples
-uniform over the scenario bounds (or, without bounds, the region of :mod:`parkplan.region`),
+uniform over the scenario bounds (or, without bounds, the region of :mod:`parkplan.region`; on
+routes over five car lengths half of them near the tree's frontier, the route guide there),
 rejected while in collision (at most ``sample_tries`` tries).
 """
 
@@ -300,7 +301,7 @@ def _search(planner: ParkingPlanner, rng, stats: dict) -> PlanResult:
     while status is None:
         n = min(s.batch_steps, s.max_steps - steps)
         u = rng.random(n)
-        samples = planner.region.draw(rng, (n, s.sample_tries))
+        samples = planner.region.draw(rng, (n, s.sample_tries), tree.nodes[: tree.count])
         tree.count, ptr, ran = grow(
             model, mo, tree.nodes, tree.parent, tree.direction, tree.k, tree.cost,
             tree.count, pk.conn_poses, pk.conn_rel, pk.conn_goal, pk.order, ptr,
