@@ -4,7 +4,7 @@ The paper shows its three scenarios only as pictures, so the dimensions here are
 real lots (stall and aisle sizes as in common design guides) and every one is a parameter:
 
 * :func:`perpendicular_lot`: a row of 2.6 m x 5.3 m stalls behind a 6.5 m aisle, a wall at the
-  back of the row and a kerb across the aisle; every other stall is taken by a parked car of the
+  back of the row and a kerb across the aisle; every stall but the goal's is taken by a parked car of the
   same size as ours. The goal is parked in reverse (nose to the aisle), as the paper's tree implies.
 * :func:`parallel_lot`: a 7.0 m gap between parked cars in a 2.2 m parking lane along a kerb,
   with a 5.5 m road beside it. The goal faces +x.
