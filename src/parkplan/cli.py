@@ -10,7 +10,7 @@ import sys
 
 import click
 
-from parkplan.scenario import Scenario, ScenarioError
+from parkplan.scenario import SLOT_KINDS, Scenario, ScenarioError
 from parkplan.sources import load_source
 
 
@@ -53,15 +53,22 @@ def main() -> None:
 @click.option("--vehicle", type=click.Choice(["default", "tpcap"]), default=None, help="Vehicle preset.")
 @click.option("--max-steer-deg", type=click.FloatRange(0, 90, min_open=True, max_open=True), default=None,
               help="Override the steering limit [deg].")
+@click.option("--slot", type=click.Choice(SLOT_KINDS), default=None,
+              help="Slot kind, overriding the file's and the classifier's.")
 @click.option("--out", type=click.Path(dir_okay=False), default=None, help="Write the plan as JSON.")
 @click.option("--plot", type=click.Path(dir_okay=False), default=None, help="Write a picture (PNG/SVG).")
-def plan(target, method, stop, seed, max_steps, time_limit, fmt, vehicle, max_steer_deg, out, plot) -> None:
+def plan(target, method, stop, seed, max_steps, time_limit, fmt, vehicle, max_steer_deg, slot, out,
+         plot) -> None:
     """Plan, verify and summarise: TARGET is perpendicular, parallel, echelon or a scenario file."""
+    from dataclasses import replace
+
     from parkplan.planner import PlannerSettings
     from parkplan.planner import plan as run_plan
     from parkplan.verify import verify_result
 
     scenario = load_target(target, fmt, vehicle, max_steer_deg)
+    if slot is not None:  # the same path as a file's ``slot``: the kind is not classified
+        scenario = replace(scenario, slot=slot)
     kw = {"method": method, "stop": stop}
     if max_steps is not None:
         kw["max_steps"] = max_steps
@@ -92,7 +99,9 @@ def plan(target, method, stop, seed, max_steps, time_limit, fmt, vehicle, max_st
 
 def _summary(scenario: Scenario, result, check) -> None:
     st = result.stats
-    click.echo(f"scenario   {scenario.name} ({scenario.slot or 'no slot kind'})")
+    kind = st.get("slot_class") or scenario.slot or "no slot kind"
+    how = {"file": ", given", "classifier": ", classified"}.get(st.get("slot_source"), "")
+    click.echo(f"scenario   {scenario.name} ({kind}{how})")
     click.echo(f"method     {st.get('method')} (stop rule: {st.get('stop')})")
     click.echo(f"status     {result.status.value}: {st.get('stop_reason', '')}")
     click.echo(f"steps      {st.get('rrt_steps', 0)} RRT steps, {st.get('tree_nodes', 0)} tree nodes, "
@@ -135,10 +144,13 @@ def scenario(name, out, vehicle) -> None:
               help="paper: check after every 1000 steps; early: stop at the first connection.")
 @click.option("--max-steps", type=int, default=None, help="Step budget of every method (default: its own).")
 @click.option("--time-limit", type=float, default=None, help="Time budget per trial [s] (default: its own).")
+@click.option("--max-steer-deg", type=click.FloatRange(0, 90, min_open=True, max_open=True), default=None,
+              help="Steering limit of every scenario's car [deg] (TPCAP cases: 30 unless given).")
 @click.option("--workers", type=int, default=None, help="Worker processes (default: all cores).")
 @click.option("--out", type=click.Path(file_okay=False), default="bench-out", show_default=True,
               help="Folder for runs.jsonl, summary.json and summary.md.")
-def bench(scenarios, tpcap_dir, methods, trials, seed, stop, max_steps, time_limit, workers, out) -> None:
+def bench(scenarios, tpcap_dir, methods, trials, seed, stop, max_steps, time_limit, max_steer_deg, workers,
+          out) -> None:
     """Run seeded trials of every method on every scenario and compare with the paper's Table 1."""
     from parkplan.bench import METHODS, BenchSettings, run_bench
 
@@ -155,7 +167,7 @@ def bench(scenarios, tpcap_dir, methods, trials, seed, stop, max_steps, time_lim
         raise InputError(f"--time-limit: must be positive, got {time_limit:g}")
     explicit = ctx.get_parameter_source("scenarios") is not click.core.ParameterSource.DEFAULT
     targets = [s.strip() for s in scenarios.split(",") if s.strip()] if explicit or not tpcap_dir else []
-    chosen = _bench_scenarios(targets, tpcap_dir)
+    chosen = _bench_scenarios(targets, tpcap_dir, max_steer_deg)
     settings = BenchSettings(trials=trials, seed=seed, stop=stop, max_steps=max_steps,
                              time_limit_s=time_limit, workers=workers)
     command = _bench_command(ctx.params, explicit)
@@ -171,8 +183,11 @@ def bench(scenarios, tpcap_dir, methods, trials, seed, stop, max_steps, time_lim
                        f"{paper}, average steps {r['steps_ratio']:.1f}")
 
 
-def _bench_scenarios(targets: list[str], tpcap_dir: str | None) -> dict:
-    """The scenarios by label; a problem names the option it came from."""
+def _bench_scenarios(targets: list[str], tpcap_dir: str | None, max_steer_deg: float | None = None) -> dict:
+    """The scenarios by label, every car with ``max_steer_deg`` when given; a problem names the
+    option it came from."""
+    from dataclasses import replace
+
     from parkplan.bench import resolve_scenarios
 
     chosen = {}
@@ -190,6 +205,9 @@ def _bench_scenarios(targets: list[str], tpcap_dir: str | None) -> dict:
         if clash:
             raise InputError(f"--tpcap: {', '.join(clash)} also given in --scenarios")
         chosen.update(cases)
+    if max_steer_deg is not None:
+        chosen = {k: replace(sc, vehicle=replace(sc.vehicle, max_steer_deg=max_steer_deg))
+                  for k, sc in chosen.items()}  # fmt: skip
     return chosen
 
 
