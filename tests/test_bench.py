@@ -3,6 +3,9 @@
 from __future__ import annotations
 
 import json
+import math
+import shutil
+from pathlib import Path as FilePath
 
 import numpy as np
 import pytest
@@ -25,6 +28,8 @@ from parkplan.lots import echelon_lot
 from parkplan.planner import PlannerSettings, plan
 from parkplan.result import SOURCE_RRT, SOURCE_TREE, Path, PlanResult, Status
 from parkplan.scenario import Scenario
+
+TPCAP_DIR = FilePath(__file__).resolve().parents[2] / "shared" / "benchmarks" / "tpcap"
 
 # Echelon: the model-based planner connects within 1000 steps, basic RRT needs several thousand,
 # so a 2000-step budget makes the RRT trials fail quickly.
@@ -231,3 +236,44 @@ def test_cli_bench_tpcap_folder(tmp_path):
     (record,) = [json.loads(line) for line in (out / "runs.jsonl").read_text().splitlines()]
     assert (record["scenario"], record["method"]) == ("Case1", "rrt")
     assert record["status"] != "error", record["error"]
+
+
+def test_cli_bench_tpcap_cases_one_row_per_case(tmp_path):
+    """Two shared TPCAP cases, one trial each at 0.75 rad: runs.jsonl, and a summary row per case."""
+    if not (TPCAP_DIR / "Case3.csv").is_file():
+        pytest.skip(f"TPCAP cases not found at {TPCAP_DIR}; they live in ../shared beside the checkout")
+    cases = tmp_path / "cases"
+    cases.mkdir()
+    for name in ("Case1", "Case3"):
+        shutil.copy(TPCAP_DIR / f"{name}.csv", cases)
+    out = tmp_path / "b"
+    steer = f"{math.degrees(0.75):.4f}"
+    args = ["bench", "--tpcap", str(cases), "--methods", "model", "--trials", "1", "--workers", "1",
+            "--stop", "early", "--max-steer-deg", steer, "--out", str(out)]  # fmt: skip
+    result = CliRunner().invoke(main, args)
+    assert result.exit_code == 0, result.output
+    records = [json.loads(line) for line in (out / "runs.jsonl").read_text().splitlines()]
+    assert [(r["scenario"], r["seed"]) for r in records] == [("Case1", 0), ("Case3", 0)]
+    assert all(r["success"] and r["verified"] for r in records), [r["stop_reason"] for r in records]
+    summary = json.loads((out / "summary.json").read_text())
+    assert f"--max-steer-deg {steer}" in summary["command"]
+    rows = {r["case"]: r for r in summary["tpcap"]}
+    assert {k: r["slot_class"] for k, r in rows.items()} == {"Case1": "parallel", "Case3": "echelon"}
+    for rec in records:
+        row = rows[rec["scenario"]]
+        assert (row["method"], row["trials"], row["successes"], row["success_rate"]) == ("model", 1, 1, 1.0)
+        assert (row["paths"], row["verified"], row["failures"]) == (1, 1, {})
+        assert row["median_time_s"] == row["p95_time_s"] == pytest.approx(rec["total_time_s"])
+        assert row["path_length_m"] == pytest.approx(rec["path_length_m"]) and row["cusps"] == rec["cusps"]
+        assert row["min_clearance_m"] == pytest.approx(rec["min_clearance_m"]) and row["min_clearance_m"] > 0
+    md = (out / "summary.md").read_text()
+    assert ("| case | method | class | success | median time [s] | p95 time [s] | length [m] | cusps "
+            "| min clearance [m] | verified (of paths) | failures |") in md
+    assert "| Case1 | model | parallel | 1/1 (100 %) |" in md
+    assert "| Case3 | model | echelon | 1/1 (100 %) |" in md
+    assert md.index("## TPCAP cases") < md.index("## Table 1")
+
+
+def test_bench_without_tpcap_cases_has_no_tpcap_rows(bench_dir):
+    out, report = bench_dir
+    assert "tpcap" not in report.summary and "## TPCAP cases" not in (out / "summary.md").read_text()

@@ -16,7 +16,10 @@ Outputs in ``out_dir``:
 * ``summary.json`` and ``summary.md``: per (scenario, method) cell the success rate, steps and
   times (Table 1's max / min / average plus median and 95th percentile), the quality columns and
   the paper's values; per scenario the ratio of every method's average time and steps to the
-  model-based planner's; the machine, the command line and the wall time.
+  model-based planner's; the machine, the command line and the wall time. With TPCAP cases
+  among the scenarios (``meta["source"] == "tpcap"``), also one row per case and method
+  (``summary["tpcap"]``, section "TPCAP cases"): slot class, success rate, median and 95th
+  percentile time, path length, cusps, minimum clearance and verified paths.
 
 Choices where the issue is silent:
 
@@ -363,8 +366,11 @@ def _warm_up(jobs: Sequence[tuple[BenchMethod, Scenario]]) -> None:
 
 def _warm_up_jobs(tasks: Sequence[tuple]) -> list[tuple[BenchMethod, Scenario]]:
     jobs: dict[tuple[str, str | None], tuple[BenchMethod, Scenario]] = {}
-    for _, scenario, name, method, _, _ in tasks:
-        jobs.setdefault((name, scenario.slot), (method, scenario))
+    for label, scenario, name, method, _, _ in tasks:
+        # A TPCAP case has no slot kind, and its target tree may need the shuffle or search
+        # kernels: warm up on every case, or the first case of each strategy pays their loading.
+        kind = label if scenario.meta.get("source") == "tpcap" else scenario.slot
+        jobs.setdefault((name, kind), (method, scenario))
     return list(jobs.values())
 
 
@@ -478,6 +484,72 @@ def machine_info() -> dict:
             "python": platform.python_version()}
 
 
+# ------------------------------------------------------------------------------------ TPCAP
+
+
+def tpcap_classes(scenarios: Mapping[str, Scenario]) -> dict[str, str]:
+    """The slot kind of every TPCAP case among ``scenarios``, by label: the kind the model-based
+    planner builds its target tree for (:func:`parkplan.classify.classify`, as the planner calls it)."""
+    from parkplan.classify import classify
+
+    return {lab: classify(sc).kind for lab, sc in scenarios.items() if sc.meta.get("source") == "tpcap"}
+
+
+def _median(values: Sequence[float]) -> float | None:
+    return float(np.median(values)) if len(values) else None
+
+
+def tpcap_rows(records: Sequence[dict], classes: Mapping[str, str], methods: Sequence[str]) -> list[dict]:
+    """One row per TPCAP case and method: class, success, median and p95 time, median length and
+    cusps, minimum clearance (over the successful trials) and how many returned paths verified."""
+    rows = []
+    for lab, kind in classes.items():
+        for m in methods:
+            recs = [r for r in records if r["scenario"] == lab and r["method"] == m]
+            ok = [r for r in recs if r["success"]]
+            paths = [r for r in recs if r["path_steps"] is not None]
+            times = _column(ok, "total_time_s")
+            rows.append({
+                "case": lab, "method": m, "slot_class": kind, "trials": len(recs), "successes": len(ok),
+                "success_rate": len(ok) / len(recs) if recs else None,
+                "median_time_s": _median(times),
+                "p95_time_s": float(np.percentile(times, 95)) if times else None,
+                "path_length_m": _median(_column(ok, "path_length_m")),
+                "cusps": _median(_column(ok, "cusps")),
+                "min_clearance_m": min(_column(ok, "min_clearance_m"), default=None),
+                "paths": len(paths), "verified": sum(bool(r["verified"]) for r in paths),
+                "failures": dict(Counter(r["status"] for r in recs if not r["success"])),
+            })  # fmt: skip
+    return rows
+
+
+def _tpcap_table(rows: Sequence[dict]) -> list[str]:
+    lines = ["| case | method | class | success | median time [s] | p95 time [s] | length [m] | cusps "
+             "| min clearance [m] | verified (of paths) | failures |", "|" + "---|" * 11]
+    for r in rows:
+        fails = ", ".join(f"{k} {v}" for k, v in sorted(r["failures"].items())) or "–"
+        lines.append(
+            f"| {r['case']} | {r['method']} | {r['slot_class']} | {r['successes']}/{r['trials']} "
+            f"({100 * r['success_rate']:.0f} %) | {_f(r['median_time_s'])} | {_f(r['p95_time_s'])} "
+            f"| {_f(r['path_length_m'], '.1f')} | {_f(r['cusps'], '.0f')} "
+            f"| {_f(r['min_clearance_m'], '.3f')} | {r['verified']}/{r['paths']} | {fails} |"
+        )
+    return lines
+
+
+def _tpcap_section(summary: dict) -> list[str]:
+    rows = summary.get("tpcap")
+    if not rows:
+        return []
+    return [
+        "## TPCAP cases", "",
+        "One row per case and method. Class: the slot kind the model-based planner classified. Times "
+        "(the planner's total, target tree included), length and cusps are medians over the successful "
+        "trials, min clearance their minimum; verified counts the returned paths the verifier accepted.",
+        "", *_tpcap_table(rows), "",
+    ]  # fmt: skip
+
+
 # ------------------------------------------------------------------------------------ report
 
 
@@ -564,6 +636,7 @@ def render_markdown(summary: dict) -> str:
         "A trial succeeds when the planner reports success and the independent verifier accepts the path. "
         "Steps and times are over the successful trials; cells show **ours**, or paper / **ours** where the "
         "paper (Feng et al., Table 1, C++) has the row. Time is the planner's total time per trial.", "",
+        *_tpcap_section(summary),
         "## Table 1: steps and time", "", *_table1(summary["cells"]), "",
         "## Failures", "", *_failures(summary["cells"]), "",
         "## Ratios to the model-based planner", "",
@@ -684,7 +757,7 @@ def run_bench(
     wall = time.perf_counter() - t0
     order = {(lab, m): k for k, (lab, m) in enumerate((lab, m) for lab in scenarios for m in methods)}
     records.sort(key=lambda r: (order[(r["scenario"], r["method"])], r["seed"]))
-    summary = build_summary(records, scenarios, methods, s, workers, wall, command)
+    summary = build_summary(records, scenarios, methods, s, workers, wall, command, tpcap_classes(scenarios))
     report = BenchReport(records, summary)
     if out is not None:
         report.files = write_outputs(out, records, summary)
@@ -708,8 +781,10 @@ class _NullFile:
 
 
 def build_summary(records: Sequence[dict], scenarios: Iterable[str], methods: Sequence[str],
-                  settings: BenchSettings, workers: int, wall_time_s: float, command: str | None) -> dict:
-    """The ``summary.json`` content: settings, machine, every cell, the ratios."""
+                  settings: BenchSettings, workers: int, wall_time_s: float, command: str | None,
+                  tpcap: Mapping[str, str] | None = None) -> dict:
+    """The ``summary.json`` content: settings, machine, every cell, the ratios, and with ``tpcap``
+    (case label -> slot class) one row per TPCAP case and method (:func:`tpcap_rows`)."""
     cells = [summarise_cell(lab, m, [r for r in records if r["scenario"] == lab and r["method"] == m])
              for lab in scenarios for m in methods]
     conf = asdict(settings)
@@ -723,6 +798,7 @@ def build_summary(records: Sequence[dict], scenarios: Iterable[str], methods: Se
         "n_records": len(records),
         "cells": cells,
         "ratios": ratios(cells),
+        **({"tpcap": tpcap_rows(records, tpcap, methods)} if tpcap else {}),
     })  # fmt: skip
 
 
