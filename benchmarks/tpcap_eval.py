@@ -5,10 +5,13 @@ Run (from the repository root)::
     python benchmarks/tpcap_eval.py                      # both limits, 5 seeds, all 20 cases
     python benchmarks/tpcap_eval.py --max-steer-deg 42.97 --seeds 3 --cases Case7 Case16
     python benchmarks/tpcap_eval.py --out tpcap.md       # also write the table as Markdown
+    python benchmarks/tpcap_eval.py --seeds 0 --grid docs/img/tpcap_grid.png   # only the grid figure
 
 The cases are read from ``../shared/benchmarks/tpcap`` beside the checkout (``--dir`` to change);
 they are never copied into the repository. The work is :func:`parkplan.tpcap_eval.evaluate_tpcap`;
-its module docstring says what is measured and how paths are verified.
+its module docstring says what is measured and how paths are verified. ``--grid PATH`` also draws
+every case with one seeded plan (``--grid-seed``, at ``--grid-steer-deg``, default 0.75 rad):
+:func:`parkplan.tpcap_eval.grid_figure`.
 """
 
 from __future__ import annotations
@@ -21,7 +24,7 @@ import time
 from pathlib import Path
 
 from parkplan.planner import PlannerSettings
-from parkplan.tpcap_eval import STEER_DEGS, CaseResult, evaluate_tpcap, table
+from parkplan.tpcap_eval import STEER_DEGS, CaseResult, evaluate_tpcap, grid_figure, table
 
 DEFAULT_DIR = Path(__file__).resolve().parents[2] / "shared" / "benchmarks" / "tpcap"
 
@@ -31,12 +34,16 @@ def _args(argv: list[str] | None) -> argparse.Namespace:
     ap.add_argument("--dir", type=Path, default=DEFAULT_DIR, help="folder of the TPCAP CaseN.csv files")
     ap.add_argument("--max-steer-deg", type=float, nargs="+", default=list(STEER_DEGS),
                     help="steering limits [deg] (default: 42.97 = 0.75 rad, and 30)")  # fmt: skip
-    ap.add_argument("--seeds", type=int, default=5, help="seeds 0 .. n-1 per case")
+    ap.add_argument("--seeds", type=int, default=5, help="seeds 0 .. n-1 per case (0: no table)")
     ap.add_argument("--cases", nargs="*", default=None, help="case names, e.g. Case7 (default: all)")
     ap.add_argument("--stop", choices=("early", "paper"), default="early", help="planner stopping rule")
     ap.add_argument("--max-steps", type=int, default=100_000, help="RRT step budget per trial")
     ap.add_argument("--time-limit", type=float, default=120.0, help="wall-time budget per trial [s]")
     ap.add_argument("--out", type=Path, default=None, help="write the table (Markdown) here too")
+    ap.add_argument("--grid", type=Path, default=None, help="draw every case with one plan (PNG or SVG)")
+    ap.add_argument("--grid-seed", type=int, default=0, help="seed of the grid figure's plans")
+    ap.add_argument("--grid-steer-deg", type=float, default=math.degrees(0.75),
+                    help="steering limit of the grid figure [deg] (default 0.75 rad)")  # fmt: skip
     return ap.parse_args(argv)
 
 
@@ -52,6 +59,12 @@ def main(argv: list[str] | None = None) -> int:
         print(f"error: {a.dir}: no TPCAP cases there (use --dir)", file=sys.stderr)
         return 2
     settings = PlannerSettings(stop=a.stop, max_steps=a.max_steps, time_limit_s=a.time_limit)
+    if a.grid is not None:
+        plans = grid_figure(a.dir, a.grid, a.grid_steer_deg, a.grid_seed, settings, a.cases)
+        ok = sum(p.ok for p in plans)
+        print(f"grid of {len(plans)} cases ({ok} planned and verified) written to {a.grid}", flush=True)
+    if a.seeds < 1:
+        return 0
     t0 = time.process_time()
     results = evaluate_tpcap(a.dir, a.max_steer_deg, range(a.seeds), settings, a.cases,
                              progress=lambda r: print(_line(r), flush=True))  # fmt: skip

@@ -13,7 +13,7 @@ from parkplan.frames import mirror, move
 from parkplan.planner import ParkingPlanner, PlannerSettings
 from parkplan.result import Status
 from parkplan.tpcap import tpcap_scenario
-from parkplan.tpcap_eval import evaluate_case, single_move_length, table
+from parkplan.tpcap_eval import draw_grid, evaluate_case, plan_case, single_move_length, table
 from parkplan.verify import verify_result
 
 TPCAP_DIR = Path(__file__).resolve().parents[2] / "shared" / "benchmarks" / "tpcap"
@@ -125,3 +125,20 @@ def test_evaluation_reports_both_frames() -> None:
     assert result.min_clearance_m > 0
     text = table([result])
     assert "Case13" in text and "2/2" in text and "slot 6.19 m" in text
+
+
+def test_grid_figure_draws_shifted_plans(tmp_path) -> None:
+    """Case 13 lies 4.5e9 m out: the drawn case and path are shifted so the goal is the origin."""
+    plans = [plan_case(_case(name), seed=0, settings=EARLY) for name in ("Case1", "Case13")]
+    for p, name in zip(plans, ("Case1", "Case13"), strict=True):
+        sc = _case(name)
+        assert p.ok and p.slot_class == "parallel" and p.cpu_s > 0
+        np.testing.assert_allclose(p.scenario.goal, [0.0, 0.0, sc.goal[2]], atol=1e-9)
+        np.testing.assert_allclose(p.scenario.start[:2], sc.start[:2] - sc.goal[:2], atol=1e-5)
+        poses = p.result.path.poses
+        np.testing.assert_allclose(poses[0, :2], p.scenario.start[:2], atol=1e-6)
+        assert np.hypot(*poses[-1, :2]) <= EARLY.goal_tolerance_xy
+        assert verify_result(p.scenario, p.result).ok
+    out = tmp_path / "grid.png"
+    draw_grid(plans, out, columns=2, steer_deg=WIDE)
+    assert out.stat().st_size > 10_000

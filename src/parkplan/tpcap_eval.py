@@ -32,7 +32,11 @@ from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
+import numpy as np
+
+from parkplan.frames import express_in, path_to_frame, poses_from
 from parkplan.planner import ParkingPlanner, PlannerSettings
+from parkplan.result import PlanResult, SearchTree
 from parkplan.scenario import Scenario
 from parkplan.tpcap import find_cases, tpcap_scenario
 from parkplan.verify import verify_result
@@ -228,3 +232,111 @@ def table(results: Sequence[CaseResult]) -> str:
             f"| {_num(r.min_clearance_m, '.3f')} | {sum(t.ok_world for t in r.trials)}/{n} | {r.note} |"
         )
     return "\n".join(rows)
+
+
+# ------------------------------------------------------------------------------------- grid figure
+
+
+@dataclass(frozen=True)
+class CasePlan:
+    """One seeded plan of one case, for the grid figure: the case and path with the goal at the origin."""
+
+    scenario: Scenario  # the case translated so that the goal lies at the origin (no rotation)
+    result: PlanResult  # in that frame
+    slot_class: str
+    ok: bool  # planner success and verified in the goal frame (as :func:`evaluate_case`)
+    cpu_s: float  # preparation (target tree) and plan
+
+
+def plan_case(scenario: Scenario, seed: int, settings: PlannerSettings | None = None) -> CasePlan:
+    """Plan ``scenario`` once and verify the path as :func:`evaluate_case` does, for drawing.
+
+    Cases 13-15 lie 1e9 m out, where a plot cannot resolve a car: the case and the path are
+    shifted (not rotated) so that the goal position is the origin, and so keep the case's layout.
+    """
+    settings = settings or PlannerSettings(stop="early")
+    t0 = time.process_time()
+    planner = ParkingPlanner(scenario, settings)
+    local = planner.plan_local(seed)
+    cpu = time.process_time() - t0
+    kw = {"goal_tolerance_xy": settings.goal_tolerance_xy, "goal_tolerance_yaw": settings.goal_tolerance_yaw}
+    ok = bool(local.success and local.path is not None and verify_result(planner.local, local, **kw).ok)
+    turn = np.array([0.0, 0.0, scenario.goal[2]])  # goal frame -> shifted frame
+    path = None if local.path is None else path_to_frame(local.path, turn)
+    search = local.search_tree
+    if search is not None:
+        search = SearchTree(poses_from(turn, search.nodes), search.parents)
+    shifted = express_in(scenario, np.array([scenario.goal[0], scenario.goal[1], 0.0]))
+    result = PlanResult(local.status, path, local.stats, search, None, None)
+    return CasePlan(shifted, result, planner.stats.get("slot_class", "-"), ok, cpu)
+
+
+def _view(plan: CasePlan, pad: float = 3.0) -> tuple[float, float, float, float]:
+    """Square axis limits round start, goal and path (without a path, the search tree), ``pad`` more."""
+    sc, r = plan.scenario, plan.result
+    pts = [sc.vehicle.footprint(sc.start), sc.vehicle.footprint(sc.goal)]
+    if r.path is not None:
+        pts.append(r.path.poses[:, :2])
+    elif r.search_tree is not None:
+        pts.append(r.search_tree.nodes[:, :2])
+    lo, hi = np.vstack(pts).min(axis=0), np.vstack(pts).max(axis=0)
+    mid, half = 0.5 * (lo + hi), 0.5 * float((hi - lo).max()) + pad
+    return float(mid[0] - half), float(mid[0] + half), float(mid[1] - half), float(mid[1] + half)
+
+
+def draw_grid(
+    plans: Sequence[CasePlan], out: str | Path, columns: int = 5, steer_deg: float | None = None
+) -> None:
+    """One panel per case: obstacles, start (black) and goal (dashed green) footprints, the path
+    (forward blue, reverse orange, with car outlines) or, for a failed plan, the RRT tree (grey)."""
+    import matplotlib.pyplot as plt
+
+    from parkplan.plotting import FORWARD, REVERSE, draw_path, draw_scenario, draw_search_tree
+
+    rows = math.ceil(len(plans) / columns)
+    fig, axes = plt.subplots(rows, columns, figsize=(3.6 * columns, 4.3 * rows), dpi=100, squeeze=False)
+    for ax, p in zip(axes.flat, plans, strict=False):
+        draw_scenario(ax, p.scenario)
+        if p.result.path is not None:
+            draw_path(ax, p.result.path, p.scenario, outline_every=4.0, lw=1.4)
+        elif p.result.search_tree is not None:
+            draw_search_tree(ax, p.result.search_tree)
+        x0, x1, y0, y1 = _view(p)
+        ax.set_xlim(x0, x1)
+        ax.set_ylim(y0, y1)
+        ax.set_aspect("equal")
+        ax.tick_params(labelsize=7)
+        path = p.result.path
+        verdict = (f"ok, {p.cpu_s:.2f} s, {path.length:.0f} m, {path.cusps} cusps" if p.ok
+                   else f"FAILED ({p.result.status.value}), {p.cpu_s:.1f} s")  # fmt: skip
+        ax.set_title(f"{p.scenario.name}: {p.slot_class}\n{verdict}", fontsize=9,
+                     color="black" if p.ok else "firebrick")  # fmt: skip
+    for ax in axes.flat[len(plans):]:
+        ax.axis("off")
+    handles = [plt.Line2D([], [], color=FORWARD, lw=2), plt.Line2D([], [], color=REVERSE, lw=2),
+               plt.Line2D([], [], color="black", lw=1.2), plt.Line2D([], [], color="green", lw=1.2, ls="--"),
+               plt.Line2D([], [], color="0.6", lw=1)]  # fmt: skip
+    labels = ["forward", "reverse", "start", "goal", "RRT tree (failed plans)"]
+    steer = f" at {steer_deg:.2f} deg steering" if steer_deg is not None else ""
+    fig.suptitle(f"TPCAP cases: one seeded plan each{steer} (CPU time of target tree and plan; metres, "
+                 "goal at the origin)",
+                 fontsize=12)  # fmt: skip
+    fig.legend(handles, labels, loc="lower center", ncol=len(labels), fontsize=9, frameon=False)
+    fig.tight_layout(rect=(0, 0.025, 1, 0.975), h_pad=1.2)
+    fig.savefig(out)
+    plt.close(fig)
+
+
+def grid_figure(
+    directory: str | Path,
+    out: str | Path,
+    steer_deg: float = math.degrees(0.75),
+    seed: int = 0,
+    settings: PlannerSettings | None = None,
+    cases: Sequence[str] | None = None,
+) -> list[CasePlan]:
+    """Plan every case in ``directory`` once (``seed``) at ``steer_deg`` and draw them (:func:`draw_grid`)."""
+    paths = [p for p in find_cases(directory) if cases is None or p.stem in cases]
+    plans = [plan_case(tpcap_scenario(p, max_steer_deg=steer_deg), seed, settings) for p in paths]
+    draw_grid(plans, out, steer_deg=steer_deg)
+    return plans
