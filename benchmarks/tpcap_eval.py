@@ -73,8 +73,10 @@ def main(argv: list[str] | None = None) -> int:
         f"Command: `python benchmarks/tpcap_eval.py {' '.join(argv if argv is not None else sys.argv[1:])}`; "
         f"{platform.processor() or platform.machine()}, Python {platform.python_version()}; "
         f"total CPU {time.process_time() - t0:.0f} s.", "",
-        table(results), "",
     ])  # fmt: skip
+    for steer in a.max_steer_deg:  # one table per steering limit
+        rows = [r for r in results if r.steer_deg == steer]
+        text += f"\n## {steer:.2f} deg ({math.radians(steer):.2f} rad) steering\n\n{table(rows)}\n"
     print()
     print(text)
     if a.out is not None:

@@ -9,9 +9,9 @@ tolerance) twice:
   the scenario mapped there (an exact rigid copy of the case: subtracting the goal position is
   exact in float64). A trial **succeeds** when the planner reports success and this check passes;
 * in the **case's frame**, on the path mapped back. Cases 13-15 lie 4.5e9 to 8.7e9 m from the
-  origin, where float64 spaces coordinates 1e-6 to 2e-6 m apart, so any path written there is off
-  by that much from the exact arcs, and the verifier's 1e-9 limits on step length and steering
-  (and 1e-6 on arc shape) reject it whoever planned it. The column shows how many pass.
+  origin, where float64 spaces coordinates 1e-6 to 2e-6 m apart, so a path written there is off
+  by that much from the exact arcs; the verifier widens its exactness limits by that rounding
+  (and by nothing near the origin). The column shows how many pass.
 
 Times are CPU times (``time.process_time``) of this process: ``prep`` is the one-time preparation,
 ``plan`` the median over seeds of one search with smoothing.
@@ -307,8 +307,11 @@ def draw_grid(
         ax.set_aspect("equal")
         ax.tick_params(labelsize=7)
         path = p.result.path
-        verdict = (f"ok, {p.cpu_s:.2f} s, {path.length:.0f} m, {path.cusps} cusps" if p.ok
-                   else f"FAILED ({p.result.status.value}), {p.cpu_s:.1f} s")  # fmt: skip
+        if p.ok:
+            cusps = f"{path.cusps} cusp" + ("" if path.cusps == 1 else "s")
+            verdict = f"ok, {p.cpu_s:.2f} s, {path.length:.0f} m, {cusps}"
+        else:
+            verdict = f"FAILED ({p.result.status.value}), {p.cpu_s:.1f} s"
         ax.set_title(f"{p.scenario.name}: {p.slot_class}\n{verdict}", fontsize=9,
                      color="black" if p.ok else "firebrick")  # fmt: skip
     for ax in axes.flat[len(plans):]:
