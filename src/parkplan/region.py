@@ -18,7 +18,14 @@ Without bounds the box is derived in the goal frame (axes along and across the p
 2. clipped to the convex hull of the obstacles, start and goal, grown by ``clip_lengths * L``:
    beyond the outermost obstacle there is nothing to drive around. The box is clipped to the
    hull's bounding box, and samples falling outside the hull itself are drawn again (up to
-   ``hull_redraws`` rounds; the few left are kept, they are only samples).
+   ``hull_redraws`` rounds; the few left are kept, they are only samples);
+3. restricted to what the start can reach (``reach_only``): the rear axle of a collision-free
+   car keeps at least ``min(rear overhang, half width)`` from every obstacle (that disc lies in
+   the body), so the region minus the obstacles grown by ``reach_clearance`` (0.9) times that
+   falls apart into pieces the rear axle cannot cross between; where it does, only the start's
+   piece is sampled (redrawing up to ``reach_redraws`` rounds), provided the goal lies in it too.
+   A pocket of a TPCAP lot (case 20: 12 % of the free region reachable from the start) then no
+   longer takes most of the samples.
 
 So the planner never samples the whole plane, and the region moves with the problem (a moved,
 rotated or mirrored copy of a scenario gets the moved, rotated or mirrored region).
@@ -79,6 +86,9 @@ class RegionSettings:
     pad_fraction: float = 0.25
     clip_lengths: float = 1.0
     hull_redraws: int = 8
+    reach_only: bool = True
+    reach_clearance: float = 0.9
+    reach_redraws: int = 60
     route_guide: bool = True
     guide_share: float = 0.5
     guide_ahead_lengths: float = 1.0
@@ -89,7 +99,8 @@ class RegionSettings:
     guide_max_cells: int = 1 << 16
 
     def __post_init__(self) -> None:
-        for name in ("pad_lengths", "pad_fraction", "clip_lengths", "hull_redraws", "guide_ahead_lengths",
+        for name in ("pad_lengths", "pad_fraction", "clip_lengths", "hull_redraws", "reach_redraws",
+                     "reach_clearance", "guide_ahead_lengths",
                      "guide_behind_lengths", "guide_min_route_lengths", "guide_heading_spread"):  # fmt: skip
             if not getattr(self, name) >= 0:
                 raise ValueError(f"region.{name}: must be non-negative, got {getattr(self, name)!r}")
@@ -174,6 +185,7 @@ class SamplingRegion:
     hull: np.ndarray | None = None
     redraws: int = 0
     guide: RouteGuide | None = None
+    reach: shapely.Polygon | None = None  # the start's free component (planning frame), or None
 
     def draw(
         self, rng: np.random.Generator, shape: tuple[int, ...], tree: np.ndarray | None = None
@@ -190,7 +202,8 @@ class SamplingRegion:
         return np.ascontiguousarray(out)
 
     def _redraw_outside_hull(self, rng: np.random.Generator, flat: np.ndarray) -> None:
-        hull = shapely.Polygon(self.hull)
+        hull = shapely.Polygon(self.hull) if self.reach is None else self.reach
+        shapely.prepare(hull)
         outside = ~shapely.contains_xy(hull, flat[:, 0], flat[:, 1])
         for _ in range(self.redraws):
             if not outside.any():
@@ -233,6 +246,8 @@ class SamplingRegion:
     def area(self) -> float:
         """Area of the region [m^2] (the box, or its part inside the hull)."""
         box = float(np.prod(self.hi - self.lo))
+        if self.reach is not None:
+            return float(self.reach.area)
         if self.hull is None:
             return box
         return float(shapely.Polygon(self.hull).intersection(shapely.box(*self.lo, *self.hi)).area)
@@ -266,7 +281,31 @@ def _region(world: Scenario, local: Scenario, s: RegionSettings) -> SamplingRegi
         hull = np.asarray(shapely.get_coordinates(shapely.normalize(grown).exterior))[:-1]
         lo = np.maximum(lo, hull.min(axis=0))
         hi = np.minimum(hi, hull.max(axis=0))
+        reach = _reachable(shapely.Polygon(hull).intersection(shapely.box(*lo, *hi)), local, s)
+        if reach is not None:
+            return SamplingRegion(lo, hi, hull=hull, redraws=s.reach_redraws, reach=reach)
     return SamplingRegion(lo, hi, hull=hull, redraws=s.hull_redraws)
+
+
+def _reachable(area, local: Scenario, s: RegionSettings) -> shapely.Polygon | None:
+    """The part of ``area`` the car's rear axle can reach from the start (module docstring), or
+    None if not used (off, or the goal's rear axle is not in the start's part)."""
+    if not s.reach_only or s.reach_clearance <= 0:
+        return None
+    v = local.vehicle
+    r = s.reach_clearance * min(v.rear_overhang, 0.5 * v.width)
+    blocked = shapely.union_all([shapely.make_valid(shapely.Polygon(o)).buffer(r, quad_segs=4)
+                                 for o in local.obstacles])  # fmt: skip
+    free = area.difference(blocked)
+    start = shapely.Point(local.start[:2])
+    goal = shapely.Point(local.goal[:2])
+    parts = [p for p in getattr(free, "geoms", [free]) if isinstance(p, shapely.Polygon)]
+    if len(parts) < 2:  # nothing is cut off: the obstacles themselves are the collision test's job
+        return None
+    for part in parts:
+        if part.contains(start):
+            return part if part.contains(goal) else None
+    return None
 
 
 def _box_region(world: Scenario) -> SamplingRegion:

@@ -167,7 +167,8 @@ def _check_ends(
     parked = scenario.parked_poses()
     e_xy = np.hypot(parked[:, 0] - poses[-1, 0], parked[:, 1] - poses[-1, 1])
     e_yaw = np.abs(_wrap(parked[:, 2] - poses[-1, 2]))
-    inside = (e_xy <= tol_xy) & (e_yaw <= tol_yaw)
+    # The goal tolerance holds up to the rounding of the coordinates (nothing near the origin).
+    inside = (e_xy <= tol_xy + tol.length - _LIMIT_TOL) & (e_yaw <= tol_yaw + tol.steer - _LIMIT_TOL)
     # The closest parked pose: among those reached if any, by distance.
     k = int(np.argmin(np.where(inside, e_xy, np.inf))) if inside.any() else int(np.argmin(e_xy))
     if not inside.any():
