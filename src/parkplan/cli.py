@@ -62,7 +62,7 @@ def plan(target, method, stop, seed, max_steps, time_limit, fmt, vehicle, max_st
     """Plan, verify and summarise: TARGET is perpendicular, parallel, echelon or a scenario file."""
     from dataclasses import replace
 
-    from parkplan.planner import PlannerSettings
+    from parkplan.planner import PlannerSettings, warm_up
     from parkplan.planner import plan as run_plan
     from parkplan.verify import verify_result
 
@@ -76,6 +76,7 @@ def plan(target, method, stop, seed, max_steps, time_limit, fmt, vehicle, max_st
         kw["time_limit_s"] = time_limit
     try:
         settings = PlannerSettings(**kw)
+        load_s = warm_up()  # the kernels' one-time load stays out of the plan's reported time
         result = run_plan(scenario, settings, seed=seed)
     except (ScenarioError, ValueError) as err:
         raise InputError(str(err)) from None
@@ -84,7 +85,7 @@ def plan(target, method, stop, seed, max_steps, time_limit, fmt, vehicle, max_st
     if check is not None:
         result.stats["verified"] = check.ok
         result.stats["min_clearance_m"] = check.min_clearance
-    _summary(scenario, result, check)
+    _summary(scenario, result, check, load_s)
     if out:
         result.save(out)
         click.echo(f"plan written to {out}")
@@ -97,7 +98,7 @@ def plan(target, method, stop, seed, max_steps, time_limit, fmt, vehicle, max_st
         sys.exit(1)
 
 
-def _summary(scenario: Scenario, result, check) -> None:
+def _summary(scenario: Scenario, result, check, load_s: float | None = None) -> None:
     st = result.stats
     kind = st.get("slot_class") or scenario.slot or "no slot kind"
     how = {"file": ", given", "classifier": ", classified"}.get(st.get("slot_source"), "")
@@ -109,6 +110,8 @@ def _summary(scenario: Scenario, result, check) -> None:
     ms = {k: 1e3 * st.get(k, 0.0) for k in ("total_time_s", "tree_time_s", "plan_time_s", "smooth_time_s")}
     click.echo(f"time       {ms['total_time_s']:.1f} ms total (target tree {ms['tree_time_s']:.1f} ms, "
                f"search {ms['plan_time_s']:.1f} ms, smoothing {ms['smooth_time_s']:.1f} ms)")
+    if load_s is not None:
+        click.echo(f"           and before it {1e3 * load_s:.0f} ms, once per process, to load the kernels")
     if result.path is not None:
         p = result.path
         rrt = int((p.source == 0).sum())
@@ -229,11 +232,21 @@ def _bench_command(params: dict, scenarios_given: bool) -> str:
               help="Directory for the PNG (and SVG) files.")
 @click.option("--seed", type=int, default=0, show_default=True, help="First seed of the seeded runs.")
 @click.option("--no-svg", is_flag=True, help="PNG only.")
-def figures(out, seed, no_svg) -> None:
+@click.option("--comparison", is_flag=True,
+              help="Instead: every installed planner's path on each built-in lot (comparison_<lot>.png).")
+def figures(out, seed, no_svg, comparison) -> None:
     """Draw the paper's figures 3 to 9 from seeded runs (a few minutes: basic RRT is slow)."""
     from parkplan.figures import make_figures
 
-    for path in make_figures(out, seed=seed, svg=not no_svg):
+    if comparison:
+        from parkplan.comparison import comparison_figure
+        from parkplan.figures import scenarios_of_paper
+
+        svg = not no_svg
+        paths = [p for sc in scenarios_of_paper() for p in comparison_figure(sc, out, seed=seed, svg=svg)]
+    else:
+        paths = make_figures(out, seed=seed, svg=not no_svg)
+    for path in paths:
         click.echo(f"wrote {path}")
 
 
