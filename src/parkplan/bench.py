@@ -440,9 +440,16 @@ def summarise_cell(label: str, method: str, records: Sequence[dict]) -> dict:
         "steps_all": _stats(_column(records, "steps")),
         "time_s": _stats(_column(ok, "total_time_s"), full=True),
         "time_s_all": _stats(_column(records, "total_time_s"), full=True),
+        "search_smooth_s": _stats(_search_smooth(ok), full=True),
         "quality": _quality(ok),
         "paper": asdict(paper) if paper else None,
     }
+
+
+def _search_smooth(records: Sequence[dict]) -> list[float]:
+    """Search plus smoothing time of each trial (the total without the one-off preparation)."""
+    return [r["plan_time_s"] + (r.get("smooth_time_s") or 0.0)
+            for r in records if r.get("plan_time_s") is not None]  # fmt: skip
 
 
 def _ratio(a: float | None, b: float | None) -> float | None:
@@ -563,14 +570,17 @@ def _pair(paper: float | None, ours: float | None, spec: str) -> str:
 
 def _table1(cells: Sequence[dict]) -> list[str]:
     head = ("| scenario | method | success | max steps | min steps | avg steps | max time [s] | min time [s] "
-            "| avg time [s] | median [s] | p95 [s] |")
-    lines = [head, "|" + "---|" * 11]
+            "| avg time [s] | median [s] | p95 [s] | search + smoothing: median / p95 [ms] |")
+    lines = [head, "|" + "---|" * 12]
     for c in cells:
         p = c["paper"] or {}
         st, tm = c["steps"], c["time_s"]
         cols = [_pair(p.get(f"{k}_steps"), st[k], ".0f") for k in ("max", "min", "avg")]
         cols += [_pair(p.get(f"{k}_time_s"), tm[k], ".2f") for k in ("max", "min", "avg")]
         cols += [_f(tm["median"]), _f(tm["p95"])]
+        ss = c.get("search_smooth_s") or {}
+        ms = [None if ss.get(k) is None else 1e3 * ss[k] for k in ("median", "p95")]
+        cols.append(f"{_f(ms[0], '.1f')} / {_f(ms[1], '.1f')}")
         head = f"| {c['scenario']} | {c['method']} | {c['successes']}/{c['trials']} | "
         lines.append(head + " | ".join(cols) + " |")
     return lines
@@ -635,7 +645,8 @@ def render_markdown(summary: dict) -> str:
         f"Methods: {methods}.", "",
         "A trial succeeds when the planner reports success and the independent verifier accepts the path. "
         "Steps and times are over the successful trials; cells show **ours**, or paper / **ours** where the "
-        "paper (Feng et al., Table 1, C++) has the row. Time is the planner's total time per trial.", "",
+        "paper (Feng et al., Table 1, C++) has the row. Time is the planner's total time per trial "
+        "(collision model and target tree included); the last column leaves out that one-off set-up.", "",
         *_tpcap_section(summary),
         "## Table 1: steps and time", "", *_table1(summary["cells"]), "",
         "## Failures", "", *_failures(summary["cells"]), "",
