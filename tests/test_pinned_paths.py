@@ -3,7 +3,9 @@
 The RRT step counts were recorded with the first, unoptimised implementation and have held
 through every speed-up since. The paths were re-recorded once, when smoothing changed on purpose
 to the paper's strict reading ("while new_path is shorter than path") and stopped accepting
-shortcuts that add a direction change; the raw (unsmoothed) path pins the search itself.
+shortcuts that add a direction change; the raw (unsmoothed) path pins the search itself. The
+perpendicular rows were re-recorded when the perpendicular target tree's complete lines started to
+run on past 10 m where free (``TreeSettings.max_line_length``), which changes what that tree holds.
 """
 
 from __future__ import annotations
@@ -15,10 +17,10 @@ from parkplan.planner import PlannerSettings, plan
 
 PINNED = [
     # scenario, stop rule, seed, RRT steps, raw path steps, raw pose sum, smoothed steps, smoothed pose sum
-    ("perpendicular", "paper", 0, 1000, 205, 260.113466, 205, 260.113466),
-    ("perpendicular", "paper", 1, 1000, 209, 344.171603, 207, 338.560566),
-    ("perpendicular", "early", 0, 236, 205, 260.113466, 205, 260.113466),
-    ("perpendicular", "early", 1, 201, 209, 344.171603, 207, 338.560566),
+    ("perpendicular", "paper", 0, 1000, 194, 118.835225, 192, 123.885462),
+    ("perpendicular", "paper", 1, 1000, 195, 139.726884, 192, 107.104617),
+    ("perpendicular", "early", 0, 812, 264, 676.048572, 260, 616.200560),
+    ("perpendicular", "early", 1, 211, 204, 210.104597, 202, 211.993524),
     ("parallel", "paper", 0, 1000, 241, 702.431713, 241, 702.431713),
     ("parallel", "paper", 1, 1000, 223, 602.756219, 220, 607.647693),
     ("parallel", "early", 0, 287, 259, 878.546549, 259, 878.546549),

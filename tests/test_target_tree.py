@@ -9,6 +9,7 @@ import pytest
 
 from parkplan.collision import CollisionChecker
 from parkplan.lots import echelon_lot, parallel_lot, perpendicular_lot
+from parkplan.planner import ParkingPlanner, PlannerSettings
 from parkplan.poses import compose
 from parkplan.target_tree import TargetTree, TreeSettings, build_tree, free_run, point_tree
 from parkplan.vehicle import arc_step
@@ -203,3 +204,49 @@ def test_point_tree_is_the_goal_alone() -> None:
     assert isinstance(tree, TargetTree) and tree.n_nodes == 1
     np.testing.assert_array_equal(tree.nodes(), [goal])
     np.testing.assert_allclose(tree.packed().conn_rel, [[0.0, 0.0, 0.0]], atol=1e-15)
+
+
+@pytest.mark.parametrize(("aisle", "turned"), [(6.5, 14), (8.0, 14)])
+def test_perpendicular_lines_run_on_along_the_aisle(aisle: float, turned: int) -> None:
+    """Complete lines run on past ``line_length`` where free, up to ``max_line_length``: each ends
+    where another ``nodes_per_line`` motions would collide or pass a cap, its nodes spread evenly,
+    and the lines that can (14 in both aisles; 8 of 14 with 10 m lines in the 6.5 m aisle) turn a
+    quarter turn, to run along the aisle where the RRT arrives."""
+    scenario = perpendicular_lot(aisle_width=aisle)
+    checker = CollisionChecker(scenario.obstacles, scenario.vehicle, scenario.bounds)
+    tree = build_tree("perpendicular", checker.model, scenario.vehicle, scenario.goal)
+    s, step = tree.settings, scenario.vehicle.step
+    per = s.nodes_per_line
+    complete = [line for line in tree.lines if line.complete]
+    quarter = longer = 0
+    for line in complete:
+        n_arc = len(line.poses) - 1 - line.straight_steps
+        kappa = float(line.kappas[0])
+        assert n_arc % per == 0 and line.node_index[1] * per == n_arc
+        cap = min(s.max_line_length / step, math.radians(s.max_line_turn_deg) / (abs(kappa) * step))
+        more = free_run(checker.model, *line.poses[0], kappa, -int(line.directions[0]) * step, per)
+        assert more < per or n_arc + per > cap + 1e-9
+        quarter += abs(kappa) * n_arc * step >= math.pi / 2 - 1e-9
+        longer += n_arc * step > s.line_length + 1e-9
+    assert quarter >= turned and longer >= 6
+    short = build_tree("perpendicular", checker.model, scenario.vehicle, scenario.goal,
+                       TreeSettings(extend_kinds=()))  # fmt: skip
+    arcs = {len(line.poses) - 1 - line.straight_steps for line in short.lines if line.complete}
+    assert arcs == {int(round(s.line_length / step))}
+
+
+def test_run_on_settings_are_checked() -> None:
+    for name in ("max_line_length", "max_line_turn_deg"):
+        with pytest.raises(ValueError, match=name):
+            TreeSettings(**{name: 0.0})
+
+
+@pytest.mark.parametrize(("aisle", "seeds", "need"), [(6.5, 30, 26), (8.0, 20, 17)])
+def test_perpendicular_connects_in_the_first_batch(aisle: float, seeds: int, need: int) -> None:
+    """The paper's Table 1: checked after every 1000 steps, the planner always takes 1000. Measured
+    connections within 1000 steps: 199/200 (6.5 m aisle) and 100/100 (8 m) seeds with the lines run
+    on, 115/200 and 11/100 with 10 m lines."""
+    settings = PlannerSettings(stop="early", max_steps=1000, smooth=False)
+    planner = ParkingPlanner(perpendicular_lot(aisle_width=aisle), settings)
+    connected = sum(planner.plan(seed).success for seed in range(seeds))
+    assert connected >= need

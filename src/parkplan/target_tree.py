@@ -47,6 +47,20 @@ them cost the RRT about four times as many steps in the built-in perpendicular l
 880 steps over 20 seeds). The turning side of the parallel and echelon strategies is the one giving
 more free lines. Every motion of every line is checked with the swept-footprint test, so every
 node and every way in is collision-free.
+
+Perpendicular lines run on (``extend_kinds``). A perpendicular drive-out leaves straight across
+the aisle, so a line only meets the RRT, which arrives along the aisle, once it has turned about a
+quarter turn; a quarter turn takes pi R / 2, which 10 m covers only from 22 deg up (R <= 6.4 m).
+So a complete perpendicular line's fixed angle continues, where it is free, up to
+``max_line_length`` (15 m: a quarter turn for every angle from 18 deg, R = 8 m) and at most a half
+turn, in whole node spacings, its 20 nodes spread evenly over the longer part (:func:`_extended`);
+lines stopped by the far side stay as they are. With 10 m lines the RRT passed the slot heading
+along the aisle where no line had a matching pose (in the built-in lot only 115 of 200 seeds joined
+within the first 1000 steps; 11 of 100 in an 8 m aisle); run on, 199 of 200 and 100 of 100. In
+open space the lines reach out where the RRT seldom goes, so the cap matters: at 20-30 m the TPCAP
+perpendicular cases 2 and 8 joined in the first 1000 steps less often than at 15 m (22-61 vs 97-100
+of 100). Echelon and parallel lines already run along the aisle within 10 m and connect within the
+first 1000 steps in every seed; running them on only added cusps, so they keep ``line_length``.
 """
 
 from __future__ import annotations
@@ -66,10 +80,18 @@ from parkplan.vehicle import Vehicle, arc_step
 
 @dataclass(frozen=True)
 class TreeSettings:
-    """Parameters of the imagined drive-out strategies (see module docstring)."""
+    """Parameters of the imagined drive-out strategies (see module docstring).
+
+    ``line_length`` is the fixed-angle length a complete line needs; for the kinds in
+    ``extend_kinds`` complete lines run on where free up to ``max_line_length`` and a turn of
+    ``max_line_turn_deg``.
+    """
 
     nodes_per_line: int = 20
     line_length: float = 10.0
+    max_line_length: float = 15.0
+    max_line_turn_deg: float = 180.0
+    extend_kinds: tuple[str, ...] = ("perpendicular",)
     steer_step_deg: float = 2.0
     max_straight: float = 8.0
     parallel_max_backup: float = 1.5
@@ -96,7 +118,8 @@ class TreeSettings:
         for name in ("search_cell", "search_yaw_cell_deg"):
             if not getattr(self, name) > 0:
                 raise ValueError(f"{name}: must be positive, got {getattr(self, name)!r}")
-        for name in ("line_length", "steer_step_deg", "max_straight", "parallel_max_backup"):
+        for name in ("line_length", "max_line_length", "max_line_turn_deg", "steer_step_deg", "max_straight",
+                     "parallel_max_backup"):
             if not getattr(self, name) > 0:
                 raise ValueError(f"{name}: must be positive, got {getattr(self, name)!r}")
 
@@ -372,6 +395,40 @@ def _fixed_angle_lines(
                                     sum(n for _, _, n in segs), best_free == max_arc)  # fmt: skip
         lines.append(line)
     return lines, dropped
+
+
+def _extended(model: CollisionModel, vehicle: Vehicle, line: Line, settings: TreeSettings) -> Line:
+    """A complete line whose fixed-angle part runs on, where free, up to ``max_line_length``.
+
+    The extra motions continue the fixed angle from the outermost pose (the drive-out goes on), at
+    most until the fixed-angle part has turned the car by ``max_line_turn_deg`` (past a half turn it
+    heads back where it came from); the length is rounded down to whole node spacings and the 20
+    nodes are spread evenly over it again. A line that gains less than one spacing is unchanged.
+    """
+    step, per = vehicle.step, settings.nodes_per_line
+    n_arc = len(line.poses) - 1 - line.straight_steps
+    kappa, way_in = float(line.kappas[0]), int(line.directions[0])
+    cap = int(settings.max_line_length / step + 1e-9)
+    if kappa != 0.0:
+        cap = min(cap, int(math.radians(settings.max_line_turn_deg) / (abs(kappa) * step) + 1e-9))
+    if cap <= n_arc:
+        return line
+    x, y, yaw = line.poses[0]
+    total = ((n_arc + free_run(model, x, y, yaw, kappa, -way_in * step, cap - n_arc)) // per) * per
+    if total <= n_arc:
+        return line
+    n_new = total - n_arc
+    ahead = np.empty((n_new, 3))  # drive-out order, beyond the old outermost pose
+    for i in range(n_new):
+        x, y, yaw = arc_step(x, y, yaw, kappa, -way_in * step)
+        ahead[i] = (x, y, yaw)
+    return replace(
+        line,
+        poses=np.vstack((ahead[::-1], line.poses)),
+        directions=np.concatenate((np.full(n_new, way_in, dtype=np.int64), line.directions)),
+        kappas=np.concatenate((np.full(n_new, kappa), line.kappas)),
+        node_index=(total // per) * np.arange(per, dtype=np.int64),
+    )
 
 
 def _steer_range(vehicle: Vehicle, settings: TreeSettings, signed: bool) -> np.ndarray:
@@ -798,12 +855,12 @@ def build_tree(
     if kind == "parallel":
         tree = parallel_tree(model, vehicle, parked, s)
     elif kind == "open":  # no slot to leave: the lines are all there is
-        return open_tree(model, vehicle, parked[0], s)
+        return _run_on(open_tree(model, vehicle, parked[0], s), model, vehicle, s)
     else:
         exits = tuple(exits) or ((1,) if kind == "perpendicular" else (-1,))
         tree = TREE_BUILDERS[kind](model, vehicle, parked[0], s, exits)
     if not shuffle or any(line.complete for line in tree.lines):
-        return tree
+        return _run_on(tree, model, vehicle, s)
     if s.max_shuffles > 0:
         if kind == "parallel":
             other = parallel_shuffle_tree(model, vehicle, parked, s)
@@ -815,4 +872,12 @@ def build_tree(
         other = search_tree(kind, model, vehicle, parked, s, exits)
         better = _score(list(other.lines)) > _score(list(tree.lines))
         tree = other if better else replace(tree, note=other.note)
-    return tree
+    return _run_on(tree, model, vehicle, s)
+
+
+def _run_on(tree: TargetTree, model: CollisionModel, vehicle: Vehicle, settings: TreeSettings) -> TargetTree:
+    """The tree with its complete lines run on (:func:`_extended`) if its kind is in ``extend_kinds``."""
+    if tree.kind not in settings.extend_kinds:
+        return tree
+    lines = tuple(_extended(model, vehicle, line, settings) if line.complete else line for line in tree.lines)
+    return replace(tree, lines=lines)
