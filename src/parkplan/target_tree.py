@@ -58,7 +58,7 @@ lines stopped by the far side stay as they are. With 10 m lines the RRT passed t
 along the aisle where no line had a matching pose (in the built-in lot only 115 of 200 seeds joined
 within the first 1000 steps; 11 of 100 in an 8 m aisle); run on, 199 of 200 and 100 of 100. In
 open space the lines reach out where the RRT seldom goes, so the cap matters: at 20-30 m the TPCAP
-perpendicular cases 2 and 8 joined in the first 1000 steps less often than at 15 m (22-61 vs 97-100
+perpendicular cases 2 and 8 joined in the first 1000 steps less often than at 15 m (22-87 vs 97-100
 of 100). Echelon and parallel lines already run along the aisle within 10 m and connect within the
 first 1000 steps in every seed; running them on only added cusps, so they keep ``line_length``.
 """
