@@ -250,3 +250,21 @@ def test_perpendicular_connects_in_the_first_batch(aisle: float, seeds: int, nee
     planner = ParkingPlanner(perpendicular_lot(aisle_width=aisle), settings)
     connected = sum(planner.plan(seed).success for seed in range(seeds))
     assert connected >= need
+
+
+def test_perpendicular_samples_lines_along_the_aisle() -> None:
+    """In a 5.5 m aisle the full-lock lines end against the row before 10 m, but past a quarter turn:
+    random choice samples their nodes with those of the complete lines; no other incomplete line."""
+    scenario = perpendicular_lot(aisle_width=5.5)
+    checker = CollisionChecker(scenario.obstacles, scenario.vehicle, scenario.bounds)
+    tree = build_tree("perpendicular", checker.model, scenario.vehicle, scenario.goal)
+    packed = tree.packed()
+    sampled = set(packed.conn_line[packed.order].tolist())
+    along = {i for i, line in enumerate(tree.lines) if not line.complete and i in sampled}
+    assert {round(math.degrees(tree.lines[i].steer)) for i in along} == {-30, 30}
+    assert sampled == along | {i for i, line in enumerate(tree.lines) if line.complete}
+    for i in along:
+        line = tree.lines[i]
+        n_arc = len(line.poses) - 1 - line.straight_steps
+        assert n_arc * scenario.vehicle.step < tree.settings.line_length
+        assert abs(line.kappas[0]) * n_arc * scenario.vehicle.step >= math.pi / 2

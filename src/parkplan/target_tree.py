@@ -61,6 +61,10 @@ open space the lines reach out where the RRT seldom goes, so the cap matters: at
 perpendicular cases 2 and 8 joined in the first 1000 steps less often than at 15 m (22-87 vs 97-100
 of 100). Echelon and parallel lines already run along the aisle within 10 m and connect within the
 first 1000 steps in every seed; running them on only added cusps, so they keep ``line_length``.
+For the same reason random choice in a perpendicular tree also samples the nodes of an incomplete
+line whose free part has turned a quarter turn: it runs along the aisle and is stopped only past it
+(at full lock in a 5.5 m aisle, by the row); there 77 of 100 seeds joined in the first 1000 steps
+without them, 90 with them.
 """
 
 from __future__ import annotations
@@ -186,9 +190,11 @@ class TargetTree:
         goal = line_poses[cl, line_len[cl] - 1]
         sample_a = np.array(sample, dtype=np.int64)
         order = sample_a[np.lexsort((cl[sample_a], np.array(layer)))]
-        complete = np.array([line.complete for line in self.lines])
-        if complete.any():  # sample the nodes of complete lines only (module docstring)
-            order = order[complete[cl[order]]]
+        along = self.kind in self.settings.extend_kinds  # perpendicular: lines along the aisle count
+        chased = np.array([line.complete or (along and _fixed_turn(line) >= 0.5 * math.pi - 1e-9)
+                           for line in self.lines])  # fmt: skip
+        if chased.any():  # sample the nodes of complete lines only (module docstring)
+            order = order[chased[cl[order]]]
         return PackedTree(line_poses, line_len, line_dirs, line_kappas, cl, ci, poses,
                           _relative_goal(poses, goal), goal, order)
 
@@ -198,8 +204,9 @@ class PackedTree(NamedTuple):
 
     Connection candidates are every pose of every line's fixed-angle part (from the outermost node
     to the innermost), so the RRT may join a line between two of its 20 nodes; random choice
-    (Algorithm 3) samples only the nodes of complete lines, in ``order``: the outermost node of
-    every line first, then the next layer in, and so on.
+    (Algorithm 3) samples only the nodes of complete lines (in a perpendicular tree also of lines
+    that turn a quarter turn; module docstring), in ``order``: the outermost node of every line
+    first, then the next layer in, and so on.
     """
 
     line_poses: np.ndarray  # (L, P, 3) poses in parking-in order, padded
@@ -223,6 +230,12 @@ class PackedTree(NamedTuple):
             conn_poses=self.conn_poses[keep], conn_rel=self.conn_rel[keep],
             conn_goal=self.conn_goal[keep], order=order[order >= 0],
         )  # fmt: skip
+
+
+def _fixed_turn(line: Line) -> float:
+    """How far the fixed-angle part of ``line`` turns the car [rad]."""
+    n_arc = len(line.poses) - 1 - line.straight_steps
+    return float(np.abs(np.diff(np.unwrap(line.poses[: n_arc + 1, 2]))).sum())
 
 
 def handover(packed: PackedTree, vehicle: Vehicle, gap: float) -> PackedTree:
