@@ -3,7 +3,8 @@
 The RRT step counts were recorded with the first, unoptimised implementation and have held
 through every speed-up since. The paths were re-recorded once, when smoothing changed on purpose
 to the paper's strict reading ("while new_path is shorter than path") and stopped accepting
-shortcuts that add a direction change; the raw (unsmoothed) path pins the search itself.
+shortcuts that add a direction change, and once more (only parallel/early/0, 4 -> 2 direction
+changes) when the cusp pass was added after it; the raw (unsmoothed) path pins the search itself.
 """
 
 from __future__ import annotations
@@ -21,7 +22,7 @@ PINNED = [
     ("perpendicular", "early", 1, 201, 209, 344.171603, 207, 338.560566),
     ("parallel", "paper", 0, 1000, 241, 702.431713, 241, 702.431713),
     ("parallel", "paper", 1, 1000, 223, 602.756219, 220, 607.647693),
-    ("parallel", "early", 0, 287, 259, 878.546549, 259, 878.546549),
+    ("parallel", "early", 0, 287, 259, 878.546549, 257, 878.025201),
     ("parallel", "early", 1, 235, 223, 602.756219, 220, 607.647693),
     ("echelon", "paper", 0, 1000, 109, -276.247634, 109, -276.247634),
     ("echelon", "paper", 1, 1000, 109, -276.163092, 109, -276.163092),

@@ -1,0 +1,114 @@
+"""The smoother's two passes (:mod:`parkplan.smoothing`): invariants on planned paths.
+
+Perpendicular seeds 8 and 12 (stop="early") turn the car round on the spot in the aisle: their raw
+RRT part shuffles back and forth about 40 times, which the cusp pass must turn into a few-point
+turn. The other seeds are ordinary paths, where it must at least do no harm.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from parkplan.collision import motion_free
+from parkplan.lots import builtin_scenario
+from parkplan.planner import ParkingPlanner, PlannerSettings
+from parkplan.poses import angle_diff
+from parkplan.result import SOURCE_RRT, SOURCE_TREE
+from parkplan.smoothing import smooth
+from parkplan.vehicle import arc_step
+from parkplan.verify import verify_result
+
+EARLY = PlannerSettings(stop="early")
+CASES = [("perpendicular", (0, 2, 8, 12)), ("parallel", (0, 1)), ("echelon", (0, 3))]
+
+
+@pytest.fixture(scope="module", params=CASES, ids=[c[0] for c in CASES])
+def planned(request):
+    name, seeds = request.param
+    scenario = builtin_scenario(name)
+    planner = ParkingPlanner(scenario, EARLY)
+    return scenario, planner, {seed: planner.plan_local(seed) for seed in seeds}
+
+
+def _kappa(path, wheelbase: float) -> np.ndarray:
+    return np.tan(path.steering) / wheelbase
+
+
+def test_every_motion_is_a_free_one_step_arc_within_the_steering_limit(planned):
+    _, planner, results = planned
+    v, model = planner.local.vehicle, planner.checker.model
+    for r in results.values():
+        p = r.path
+        assert np.all(np.abs(p.steering) <= v.max_steer + 1e-9)
+        assert set(np.unique(p.directions).tolist()) <= {-1, 1}
+        for i, kappa in enumerate(_kappa(p, v.wheelbase)):
+            s = p.directions[i] * v.step
+            assert motion_free(model, *p.poses[i], kappa, s), i
+            end = arc_step(*p.poses[i], kappa, s)
+            assert np.hypot(end[0] - p.poses[i + 1, 0], end[1] - p.poses[i + 1, 1]) < 1e-9
+            assert abs(angle_diff(end[2], p.poses[i + 1, 2])) < 1e-9
+
+
+def test_verified_same_tree_part_no_more_cusps_bounded_length(planned):
+    scenario, planner, results = planned
+    for seed, r in results.items():
+        world = planner.to_world(r)
+        assert verify_result(scenario, world).ok, seed
+        raw, p = r.unsmoothed, r.path
+        n_tree = int(np.sum(raw.source == SOURCE_TREE))
+        assert int(np.sum(p.source == SOURCE_TREE)) == n_tree
+        assert np.all(p.source[: p.n_steps - n_tree] == SOURCE_RRT)
+        # The target-tree part is replayed motion for motion.
+        np.testing.assert_array_equal(p.directions[-n_tree:], raw.directions[-n_tree:])
+        np.testing.assert_allclose(p.steering[-n_tree:], raw.steering[-n_tree:], atol=1e-12)
+        assert p.cusps <= raw.cusps, seed
+        # At most cusp_length (1 m by default) of extra path per direction change removed.
+        assert p.length <= raw.length + 1.0 * (raw.cusps - p.cusps) + 1e-6, seed
+
+
+def test_turning_round_on_the_spot_becomes_a_few_point_turn():
+    planner = ParkingPlanner(builtin_scenario("perpendicular"), EARLY)
+    for seed in (8, 12):
+        r = planner.plan_local(seed)
+        assert r.unsmoothed.cusps > 30
+        assert r.path.cusps <= 6
+        assert r.path.length <= r.unsmoothed.length + 1.0  # about as long as the shuffle
+
+
+def _smooth_raw(planner: ParkingPlanner, raw, **kw):
+    s = planner.settings
+    n_rrt = int(np.sum(raw.source == SOURCE_RRT))
+    kap = _kappa(raw, planner.local.vehicle.wheelbase)
+    return smooth(planner.checker.model, planner.motions, raw.poses, raw.directions, kap, n_rrt,
+                  planner.local.goal, s.goal_tolerance_xy, s.goal_tolerance_yaw, **kw)  # fmt: skip
+
+
+def test_smooth_directly_ends_within_tolerance_and_the_cusp_pass_only_removes_cusps():
+    planner = ParkingPlanner(builtin_scenario("perpendicular"), EARLY)
+    s = planner.settings
+    goal = planner.local.goal
+    for seed in (2, 8):
+        raw = planner.plan_local(seed).unsmoothed
+        for kw in ({"cusps": False}, {}, {"cusp_length": 0.0}):
+            poses, dirs, kap, n_head = _smooth_raw(planner, raw, **kw)
+            assert np.hypot(*(poses[-1, :2] - goal[:2])) <= s.goal_tolerance_xy + 1e-9
+            assert abs(angle_diff(poses[-1, 2], goal[2])) <= s.goal_tolerance_yaw + 1e-9
+            assert len(dirs) == len(poses) - 1 == len(kap)
+            assert len(dirs) - n_head == int(np.sum(raw.source == SOURCE_TREE))
+            if kw.get("cusp_length") == 0.0:  # no extra length allowed: never longer than raw
+                assert len(dirs) <= raw.n_steps
+        off = _smooth_raw(planner, raw, cusps=False)[1]
+        on = _smooth_raw(planner, raw)[1]
+        assert np.count_nonzero(np.diff(on)) <= np.count_nonzero(np.diff(off))
+
+
+def test_deterministic():
+    scenario = builtin_scenario("perpendicular")
+    a = ParkingPlanner(scenario, EARLY).plan(12)
+    b = ParkingPlanner(scenario, EARLY).plan(12)
+    np.testing.assert_array_equal(a.path.poses, b.path.poses)
+    np.testing.assert_array_equal(a.path.directions, b.path.directions)
+    assert math.isfinite(a.path.length)
