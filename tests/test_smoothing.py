@@ -1,8 +1,7 @@
 """The smoother's two passes (:mod:`parkplan.smoothing`): invariants on planned paths.
 
-Perpendicular seeds 8 and 12 (stop="early") turn the car round on the spot in the aisle: their raw
-RRT part shuffles back and forth about 40 times, which the cusp pass must turn into a few-point
-turn. The other seeds are ordinary paths, where it must at least do no harm.
+On this commit perpendicular seeds 8 and 12 (stop="early") turn the car round on the spot in the
+aisle (about 40 direction changes raw); the invariants must hold on any seed.
 """
 
 from __future__ import annotations
@@ -16,6 +15,7 @@ from parkplan.collision import motion_free
 from parkplan.lots import builtin_scenario
 from parkplan.planner import ParkingPlanner, PlannerSettings
 from parkplan.poses import angle_diff
+from parkplan.pursuit import pursue
 from parkplan.result import SOURCE_RRT, SOURCE_TREE
 from parkplan.smoothing import smooth
 from parkplan.vehicle import arc_step
@@ -70,12 +70,25 @@ def test_verified_same_tree_part_no_more_cusps_bounded_length(planned):
 
 
 def test_turning_round_on_the_spot_becomes_a_few_point_turn():
+    # Greedy pursuit asked to turn the car round in the aisle shuffles back and forth on the spot
+    # (as the RRT part does where it must turn round); the smoother must make that a few-point turn
+    # ending where the shuffle ended, within tolerance.
     planner = ParkingPlanner(builtin_scenario("perpendicular"), EARLY)
-    for seed in (8, 12):
-        r = planner.plan_local(seed)
-        assert r.unsmoothed.cusps > 30
-        assert r.path.cusps <= 6
-        assert r.path.length <= r.unsmoothed.length + 1.0  # about as long as the shuffle
+    model, mo, v = planner.checker.model, planner.motions, planner.local.vehicle
+    start, target = np.array([7.46, 1.81, -1.48]), np.array([6.39, 3.13, 1.04])
+    _, poses, dirs, ks = pursue(model, mo, start, target, 300, np.zeros(3), target, 0.1, 0.035)
+    assert np.count_nonzero(np.diff(dirs)) > 100
+    tol_xy, tol_yaw = 0.1, math.radians(2.0)
+    sp, sd, sk, n = smooth(model, mo, poses, dirs, mo.kappa[ks], len(dirs), poses[-1], tol_xy, tol_yaw)
+    assert n == len(sd) == len(sk) == len(sp) - 1
+    assert np.count_nonzero(np.diff(sd)) <= 4
+    assert len(sd) < len(dirs)
+    assert np.hypot(*(sp[-1, :2] - poses[-1, :2])) <= tol_xy
+    assert abs(angle_diff(sp[-1, 2], poses[-1, 2])) <= tol_yaw
+    for i in range(len(sd)):
+        assert abs(math.atan(sk[i] * v.wheelbase)) <= v.max_steer + 1e-9
+        assert motion_free(model, *sp[i], sk[i], sd[i] * v.step)
+        np.testing.assert_allclose(arc_step(*sp[i], sk[i], sd[i] * v.step), sp[i + 1], atol=1e-9)
 
 
 def _smooth_raw(planner: ParkingPlanner, raw, **kw):
