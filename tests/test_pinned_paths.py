@@ -5,7 +5,9 @@ through every speed-up since. The paths were re-recorded once, when smoothing ch
 to the paper's strict reading ("while new_path is shorter than path") and stopped accepting
 shortcuts that add a direction change; the raw (unsmoothed) path pins the search itself. The
 perpendicular rows were re-recorded when the perpendicular target tree's complete lines started to
-run on past 10 m where free (``TreeSettings.max_line_length``), which changes what that tree holds.
+run on past 10 m where free (``TreeSettings.max_line_length``), which changes what that tree holds,
+and the smoothed paths of perpendicular and parallel/early/0 once more when smoothing got its cusp
+pass (fewer direction changes on purpose).
 """
 
 from __future__ import annotations
@@ -17,13 +19,13 @@ from parkplan.planner import PlannerSettings, plan
 
 PINNED = [
     # scenario, stop rule, seed, RRT steps, raw path steps, raw pose sum, smoothed steps, smoothed pose sum
-    ("perpendicular", "paper", 0, 1000, 194, 118.835225, 192, 123.885462),
-    ("perpendicular", "paper", 1, 1000, 195, 139.726884, 192, 107.104617),
-    ("perpendicular", "early", 0, 812, 264, 676.048572, 260, 616.200560),
+    ("perpendicular", "paper", 0, 1000, 194, 118.835225, 201, 242.211314),
+    ("perpendicular", "paper", 1, 1000, 195, 139.726884, 179, 27.229646),
+    ("perpendicular", "early", 0, 812, 264, 676.048572, 238, 523.896877),
     ("perpendicular", "early", 1, 211, 204, 210.104597, 202, 211.993524),
     ("parallel", "paper", 0, 1000, 241, 702.431713, 241, 702.431713),
     ("parallel", "paper", 1, 1000, 223, 602.756219, 220, 607.647693),
-    ("parallel", "early", 0, 287, 259, 878.546549, 259, 878.546549),
+    ("parallel", "early", 0, 287, 259, 878.546549, 257, 878.025201),
     ("parallel", "early", 1, 235, 223, 602.756219, 220, 607.647693),
     ("echelon", "paper", 0, 1000, 109, -276.247634, 109, -276.247634),
     ("echelon", "paper", 1, 1000, 109, -276.163092, 109, -276.163092),
