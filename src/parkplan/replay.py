@@ -19,14 +19,15 @@ from parkplan.vehicle import arc_step
 def rest_free(
     model: CollisionModel, start: np.ndarray, dirs: np.ndarray, kap: np.ndarray, step: float
 ) -> bool:
-    """Are the motions ``dirs``/``kap`` replayed from ``start`` collision-free?"""
-    x, y, yaw = start[0], start[1], start[2]
-    for i in range(len(dirs)):
-        # A motion's start is the last one's end; it was tested with the same growth if equal.
-        same = i > 0 and kap[i] == kap[i - 1] and dirs[i] == dirs[i - 1]
-        if not motion_free(model, x, y, yaw, kap[i], dirs[i] * step, same):
+    """Are the motions ``dirs``/``kap`` replayed from ``start`` collision-free?
+
+    Checked from the last motion back: a rest moved by a smoothing shortcut usually collides at its
+    end, the target-tree line in the slot, where there is least room.
+    """
+    poses = replay(start, dirs, kap, step)
+    for i in range(len(dirs) - 1, -1, -1):
+        if not motion_free(model, poses[i, 0], poses[i, 1], poses[i, 2], kap[i], dirs[i] * step):
             return False
-        x, y, yaw = arc_step(x, y, yaw, kap[i], dirs[i] * step)
     return True
 
 
