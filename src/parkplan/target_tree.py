@@ -32,7 +32,15 @@ they work for any goal a user describes:
   the same way), at most ``max_shuffles`` = 8 pairs, trying the exit before each pair; then the
   **search** (:func:`search_tree`): a fewest-cusp search over single motions with 21 steering
   values, for poses from which the car is out and a full fixed-angle line is free. Lines keep the
-  fixed motion length, so every motion of every line is still exactly one step.
+  fixed motion length, so every motion of every line is still exactly one step. A perpendicular
+  or echelon search also **turns round**: a second search for escapes facing the other way
+  (within ``turn_round_tol_deg`` = 90 deg of the first lines' mean entrance heading plus pi)
+  with a free fixed-angle run in the other gear, whose lines are added. All the first lines'
+  entrances face one way along the aisle; an RRT that arrives facing the other way (from a start
+  facing away from the slot) then finds entrances it can join without turning the car itself.
+  In TPCAP case 19 at 0.75 rad (start 172 deg from every entrance) the first search gives 47 lines
+  and the turning search (151,892 poses, 1 cusp, at the aisle's open far end) 52 more: 99 lines,
+  1,980 nodes, and 20 of 20 seeds plan in a median 0.2 s instead of 3 of 5 in 2.7 s.
 
 Choices where the paper is silent (all in :class:`TreeSettings`): each line's fixed-angle part is
 ``line_length`` (10 m) long with its 20 nodes evenly along it (0.5 m apart), so the outer nodes lie
@@ -88,7 +96,8 @@ class TreeSettings:
 
     ``line_length`` is the fixed-angle length a complete line needs; for the kinds in
     ``extend_kinds`` complete lines run on where free up to ``max_line_length`` and a turn of
-    ``max_line_turn_deg``.
+    ``max_line_turn_deg``. ``turn_round_tol_deg`` (0: off) is the heading tolerance of the
+    turned-round lines of :func:`search_tree`.
     """
 
     nodes_per_line: int = 20
@@ -108,6 +117,7 @@ class TreeSettings:
     search_yaw_cell_deg: float = 1.0
     search_max_nodes: int = 200_000
     search_max_exits: int = 16
+    turn_round_tol_deg: float = 90.0
 
     def __post_init__(self) -> None:
         if self.nodes_per_line < 1:
@@ -119,6 +129,8 @@ class TreeSettings:
         for name in ("search_steers", "search_max_nodes", "search_max_exits"):
             if getattr(self, name) < 0:
                 raise ValueError(f"{name}: must be non-negative, got {getattr(self, name)}")
+        if not 0.0 <= self.turn_round_tol_deg <= 180.0:
+            raise ValueError(f"turn_round_tol_deg: must lie in [0, 180], got {self.turn_round_tol_deg!r}")
         for name in ("search_cell", "search_yaw_cell_deg"):
             if not getattr(self, name) > 0:
                 raise ValueError(f"{name}: must be positive, got {getattr(self, name)!r}")
@@ -702,14 +714,15 @@ _KEY = types.UniTuple(types.int64, 3)
 
 @njit(cache=True)
 def _escape_search(model, goal, off, kappas, step, cell, yaw_cell, lateral, sign, need, exit_dir,
-                   test_kappas, max_arc, max_nodes, max_found):  # fmt: skip
+                   test_kappas, max_arc, max_nodes, max_found, want_yaw, yaw_tol):  # fmt: skip
     """Fewest-cusp search over single motions out of a slot (see :func:`search_tree`).
 
     Breadth first with cusps as the cost (a 0-1 search: a motion in the direction of the one before
     is free, a change of direction costs one), poses merged on a grid of ``cell`` metres and
     ``yaw_cell`` radians. A pose *escapes* when its body centre has moved ``need`` out of the slot
     (sideways towards ``sign`` when ``lateral``, else along the axis) and a fixed-angle run of
-    ``max_arc`` motions in ``exit_dir`` is free from it; escapes are recorded, not expanded.
+    ``max_arc`` motions in ``exit_dir`` is free from it, and its heading is within ``yaw_tol`` of
+    ``want_yaw`` (any heading for ``yaw_tol`` >= pi); escapes are recorded, not expanded.
     Returns the node poses, parents, curvatures, directions, and the escape nodes found.
     """
     poses = np.empty((max_nodes, 3))
@@ -747,7 +760,8 @@ def _escape_search(model, goal, off, kappas, step, cell, yaw_cell, lateral, sign
             dx = nx + off * math.cos(nyaw) - gcx
             dy = ny + off * math.sin(nyaw) - gcy
             moved = -s * dx + c * dy if lateral else c * dx + s * dy
-            out = sign * moved >= need
+            turn = (nyaw - want_yaw + math.pi) % (2.0 * math.pi) - math.pi
+            out = sign * moved >= need and abs(turn) <= yaw_tol
             if out and _exit_free(model, nx, ny, nyaw, test_kappas, exit_dir * step, max_arc):
                 found[nf] = n
                 nf += 1
@@ -779,8 +793,11 @@ def _segments(parent: np.ndarray, kap: np.ndarray, dirs: np.ndarray, node: int) 
 
 
 def _search_lines(model, vehicle, goal, settings, steers, lateral: bool, sign: int, need: float,
-                  exit_dir: int):  # fmt: skip
-    """Lines out of the escapes of one search (see :func:`search_tree`); also the cusps used."""
+                  exit_dir: int, heading: tuple[float, float] = (0.0, 4.0)):  # fmt: skip
+    """Lines out of the escapes of one search (see :func:`search_tree`); also the cusps used.
+
+    ``heading`` (wanted heading, tolerance) restricts the escapes' heading (default: any).
+    """
     step, kmax = vehicle.step, vehicle.max_curvature
     per = settings.nodes_per_line
     max_arc = per * max(1, int(settings.line_length / (per * step) + 1e-9))
@@ -789,7 +806,7 @@ def _search_lines(model, vehicle, goal, settings, steers, lateral: bool, sign: i
     poses, parent, kap, dirs, found = _escape_search(
         model, np.asarray(goal, dtype=float), vehicle.center_offset, kappas, step, settings.search_cell,
         math.radians(settings.search_yaw_cell_deg), lateral, sign, need, exit_dir, test, max_arc,
-        settings.search_max_nodes, settings.search_max_exits,
+        settings.search_max_nodes, settings.search_max_exits, heading[0], heading[1],
     )  # fmt: skip
     lines: list[Line] = []
     cusps = 0
@@ -807,10 +824,21 @@ def _search_lines(model, vehicle, goal, settings, steers, lateral: bool, sign: i
         more, _ = _fixed_angle_lines(model, vehicle, goal, segs, poses[node], exit_dir, steers, settings, 0.0,
                                      n_straight)  # fmt: skip
         lines += [line for line in more if line.complete]
-        cusps = max(cusps, sum(1 for a, b in zip(segs, segs[1:], strict=False) if a[1] != b[1]))
+        cusps = max(cusps, _cusps(segs))
         if len(lines) >= len(steers):
             break
     return lines, cusps, (len(poses), exhausted, reach, len(found))
+
+
+def _cusps(segs: list) -> int:
+    """Direction changes in (kappa, direction, count) segments."""
+    return sum(1 for a, b in zip(segs, segs[1:], strict=False) if a[1] != b[1])
+
+
+def _entrance_heading(lines: list[Line]) -> float:
+    """Circular mean heading of the lines' outermost nodes [rad]."""
+    yaw = np.array([line.poses[line.node_index[0], 2] for line in lines])
+    return math.atan2(float(np.sin(yaw).sum()), float(np.cos(yaw).sum()))
 
 
 def search_tree(kind: str, model: CollisionModel, vehicle: Vehicle, parked: np.ndarray,
@@ -824,6 +852,13 @@ def search_tree(kind: str, model: CollisionModel, vehicle: Vehicle, parked: np.n
     (parallel: forward; otherwise through the exit). From each such escape (at most
     ``search_max_exits``, fewest cusps first) the fixed-angle lines of the kind leave with a
     straight transition; only complete lines are kept. A parallel search looks both ways sideways.
+
+    Perpendicular and echelon searches also **turn round**: all their lines' entrances (outermost
+    nodes) face one way along the aisle, so an RRT that arrives facing the other way must turn the
+    car itself. So a second search from the parked pose looks for escapes whose heading is within
+    ``turn_round_tol_deg`` of the first lines' mean entrance heading plus pi and from which a
+    fixed-angle run in the *other* gear is free; its lines (fixed angles -max..max) leave the way
+    the first ones do with the car turned round, and are added.
     """
     parked = np.atleast_2d(parked)
     lines: list[Line] = []
@@ -841,12 +876,22 @@ def search_tree(kind: str, model: CollisionModel, vehicle: Vehicle, parked: np.n
                 jobs.append((parked[0], False, d, 0.5 * vehicle.length, d, steers))
     notes = []
     for goal, lateral, sign, need, exit_dir, steers in jobs:
-        more, k, (n, exhausted, reach, escapes) = _search_lines(model, vehicle, goal, settings, steers,
-                                                                lateral, sign, need, exit_dir)  # fmt: skip
+        more, k, (n, exhausted, reach, n_out) = _search_lines(model, vehicle, goal, settings, steers, lateral,
+                                                              sign, need, exit_dir)  # fmt: skip
         lines += more
         cusps = max(cusps, k)
         how = "all" if exhausted else "first"
-        notes.append(f"{how} {n} poses, {escapes} out, {reach:.2f} of {need:.2f} m")
+        notes.append(f"{how} {n} poses, {n_out} out, {reach:.2f} of {need:.2f} m")
+        if lateral or not more or settings.turn_round_tol_deg <= 0:
+            continue
+        both = _steer_range(vehicle, settings, signed=True)
+        back = (_entrance_heading(more) + math.pi, math.radians(settings.turn_round_tol_deg))
+        turned, k, (n, exhausted, _, n_out) = _search_lines(model, vehicle, goal, settings, both, False, sign,
+                                                            need, -exit_dir, back)  # fmt: skip
+        lines += turned
+        cusps = max(cusps, k)
+        how = "all" if exhausted else "first"
+        notes.append(f"turned round: {how} {n} poses, {n_out} out, {len(turned)} lines")
     note = "search: " + "; ".join(notes)
     return TargetTree(kind, parked[0], tuple(lines), 0, settings, f"search-{cusps}", note)
 
