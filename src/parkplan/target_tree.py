@@ -38,9 +38,12 @@ they work for any goal a user describes:
   with a free fixed-angle run in the other gear, whose lines are added. All the first lines'
   entrances face one way along the aisle; an RRT that arrives facing the other way (from a start
   facing away from the slot) then finds entrances it can join without turning the car itself.
-  In TPCAP case 19 at 0.75 rad (start 172 deg from every entrance) the first search gives 47 lines
-  and the turning search (151,892 poses, 1 cusp, at the aisle's open far end) 52 more: 99 lines,
-  1,980 nodes, and 20 of 20 seeds plan in a median 0.2 s instead of 3 of 5 in 2.7 s.
+  In TPCAP case 19 at 42.97 deg (start 172 deg from every entrance) the first search gives 47
+  lines and the turning search (151,892 poses; it turns at the aisle's open far end, 1-2 cusps)
+  52 more: 99 lines, 1,980 nodes; 20 of 20 seeds plan (median 0.24 s CPU, 75 m, 6 cusps) against
+  3 of 5 (2.7 s, 50 m, 37 cusps). Where no turn is free (the built-in echelon lot with a 3.5 m
+  aisle, whose tree also comes from the search) the second search adds nothing and costs its
+  ``search_max_nodes`` (about 2 s); the paper's trees (no fallback) never run it.
 
 Choices where the paper is silent (all in :class:`TreeSettings`): each line's fixed-angle part is
 ``line_length`` (10 m) long with its 20 nodes evenly along it (0.5 m apart), so the outer nodes lie
@@ -855,10 +858,10 @@ def search_tree(kind: str, model: CollisionModel, vehicle: Vehicle, parked: np.n
 
     Perpendicular and echelon searches also **turn round**: all their lines' entrances (outermost
     nodes) face one way along the aisle, so an RRT that arrives facing the other way must turn the
-    car itself. So a second search from the parked pose looks for escapes whose heading is within
-    ``turn_round_tol_deg`` of the first lines' mean entrance heading plus pi and from which a
-    fixed-angle run in the *other* gear is free; its lines (fixed angles -max..max) leave the way
-    the first ones do with the car turned round, and are added.
+    car itself. So for each exit a second search from the parked pose looks for escapes whose
+    heading is within ``turn_round_tol_deg`` of the mean entrance heading of that exit's lines plus
+    pi and from which a fixed-angle run in the *other* gear is free; its lines (fixed angles
+    -max..max) leave through the same exit with the car turned round, and are added.
     """
     parked = np.atleast_2d(parked)
     lines: list[Line] = []
@@ -875,6 +878,7 @@ def search_tree(kind: str, model: CollisionModel, vehicle: Vehicle, parked: np.n
                 steers = side * _steer_range(vehicle, settings, signed=signed)
                 jobs.append((parked[0], False, d, 0.5 * vehicle.length, d, steers))
     notes = []
+    by_exit: dict[int, list[Line]] = {}  # non-parallel lines of each exit, for turning round
     for goal, lateral, sign, need, exit_dir, steers in jobs:
         more, k, (n, exhausted, reach, n_out) = _search_lines(model, vehicle, goal, settings, steers, lateral,
                                                               sign, need, exit_dir)  # fmt: skip
@@ -882,12 +886,16 @@ def search_tree(kind: str, model: CollisionModel, vehicle: Vehicle, parked: np.n
         cusps = max(cusps, k)
         how = "all" if exhausted else "first"
         notes.append(f"{how} {n} poses, {n_out} out, {reach:.2f} of {need:.2f} m")
-        if lateral or not more or settings.turn_round_tol_deg <= 0:
+        if not lateral:
+            by_exit.setdefault(exit_dir, []).extend(more)
+    for d, first in by_exit.items():
+        if not first or settings.turn_round_tol_deg <= 0:
             continue
         both = _steer_range(vehicle, settings, signed=True)
-        back = (_entrance_heading(more) + math.pi, math.radians(settings.turn_round_tol_deg))
-        turned, k, (n, exhausted, _, n_out) = _search_lines(model, vehicle, goal, settings, both, False, sign,
-                                                            need, -exit_dir, back)  # fmt: skip
+        back = (_entrance_heading(first) + math.pi, math.radians(settings.turn_round_tol_deg))
+        half = 0.5 * vehicle.length
+        turned, k, info = _search_lines(model, vehicle, parked[0], settings, both, False, d, half, -d, back)
+        n, exhausted, _, n_out = info
         lines += turned
         cusps = max(cusps, k)
         how = "all" if exhausted else "first"
