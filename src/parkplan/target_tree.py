@@ -41,7 +41,7 @@ they work for any goal a user describes:
   In TPCAP case 19 at 42.97 deg (start 172 deg from every entrance) the first search gives 47
   lines and the turning search (151,892 poses; it turns at the aisle's open far end, 1-2 cusps)
   52 more: 99 lines, 1,980 nodes; 20 of 20 seeds plan (median 0.24 s CPU, 75 m, 6 cusps) against
-  3 of 5 (2.7 s, 50 m, 37 cusps). Where no turn is free (the built-in echelon lot with a 3.5 m
+  3 of 5 (2.7 s, 50 m, 37 cusps). Where no turn is free (``lots.echelon_lot`` with a 3.5 m
   aisle, whose tree also comes from the search) the second search adds nothing and costs its
   ``search_max_nodes`` (about 2 s); the paper's trees (no fallback) never run it.
 
