@@ -178,6 +178,8 @@ def pursue(
     final: np.ndarray,
     tol_xy: float,
     tol_yaw: float,
+    reach_xy: float = math.inf,
+    reach_yaw: float = math.inf,
 ):
     """Chain point pursuit from ``start`` towards ``target`` for at most ``max_steps`` motions.
 
@@ -185,6 +187,11 @@ def pursue(
     tolerance of ``final``: with ``rel`` the identity and ``final = target`` that is "q is within
     tolerance of the target"; the smoother passes the rest of its path as ``rel`` so that arriving
     means "replaying the rest from q still ends within tolerance of the path's end".
+
+    A caller that knows arriving needs q within ``reach_xy`` [m] and ``reach_yaw`` [rad] of
+    ``target`` lets the chain give up as soon as the motions left cannot get it there (a motion
+    moves the car at most one step and turns it at most one step times the largest curvature), so
+    ``reached`` is the same, only found sooner when false.
 
     Returns
     -------
@@ -200,7 +207,12 @@ def pursue(
     ks = np.empty(max_steps, dtype=np.int64)
     poses[0] = start
     x, y, yaw = start[0], start[1], start[2]
+    turn = mo.step * np.max(np.abs(mo.kappa))
     for i in range(max_steps):
+        left = max_steps - i
+        far = math.hypot(x - target[0], y - target[1]) - reach_xy > left * mo.step + 1e-9
+        if far or abs(angle_diff(yaw, target[2])) - reach_yaw > left * turn + 1e-9:
+            return False, poses[: i + 1], dirs[:i], ks[:i]
         ok, x, y, yaw, d, k = point_pursuit(model, mo, x, y, yaw, target[0], target[1], target[2], True)
         if not ok:
             return False, poses[: i + 1], dirs[:i], ks[:i]

@@ -36,54 +36,10 @@ from numba import njit
 
 from parkplan.collision import CollisionModel
 from parkplan.cusp_pass import cusp_pass, suffix_changes
-from parkplan.poses import angle_diff, compose
-from parkplan.pursuit import Motions, point_pursuit, within
+from parkplan.poses import angle_diff
+from parkplan.pursuit import Motions, pursue
 from parkplan.replay import direction_changes, replay, rest_free, rest_transforms
 from parkplan.vehicle import arc_step
-
-
-@njit(cache=True)
-def _pursue(
-    model: CollisionModel,
-    mo: Motions,
-    start: np.ndarray,
-    target: np.ndarray,
-    max_steps: int,
-    rel: np.ndarray,
-    final: np.ndarray,
-    tol_xy: float,
-    tol_yaw: float,
-    reach_xy: float,
-    reach_yaw: float,
-):
-    """:func:`parkplan.pursuit.pursue`, given up as soon as it cannot arrive any more.
-
-    Arriving needs the pose within ``reach_xy`` [m] and ``reach_yaw`` [rad] of ``target`` (module
-    docstring), and a motion moves the car at most one step and turns it at most one step times
-    the largest curvature. So ``reached`` is the same as pursue's, only found sooner when false.
-    """
-    poses = np.empty((max_steps + 1, 3))
-    dirs = np.empty(max_steps, dtype=np.int64)
-    ks = np.empty(max_steps, dtype=np.int64)
-    poses[0] = start
-    x, y, yaw = start[0], start[1], start[2]
-    turn = mo.step * np.max(np.abs(mo.kappa))
-    for i in range(max_steps):
-        left = max_steps - i
-        if math.hypot(x - target[0], y - target[1]) - reach_xy > left * mo.step + 1e-9:
-            break
-        if abs(angle_diff(yaw, target[2])) - reach_yaw > left * turn + 1e-9:
-            break
-        ok, x, y, yaw, d, k = point_pursuit(model, mo, x, y, yaw, target[0], target[1], target[2], True)
-        if not ok:
-            break
-        poses[i + 1, 0], poses[i + 1, 1], poses[i + 1, 2] = x, y, yaw
-        dirs[i] = d
-        ks[i] = k
-        fx, fy, fyaw = compose(x, y, yaw, rel[0], rel[1], rel[2])
-        if within(fx, fy, fyaw, final[0], final[1], final[2], tol_xy, tol_yaw):
-            return True, poses[: i + 2], dirs[: i + 1], ks[: i + 1]
-    return False, poses[:1], dirs[:0], ks[:0]
 
 
 @njit(cache=True)
@@ -121,7 +77,7 @@ def _smooth_kernel(
             continue
         if n > 1:
             lever = math.hypot(rels[j, 0], rels[j, 1])
-            reached, p, d, k = _pursue(model, mo, out_p[m], poses[j], n - 1, rels[j], goal, tol_xy, tol_yaw,
+            reached, p, d, k = pursue(model, mo, out_p[m], poses[j], n - 1, rels[j], goal, tol_xy, tol_yaw,
                                        reach_xy + reach_yaw * lever, reach_yaw)  # fmt: skip
             fewer = direction_changes(d) <= direction_changes(directions[i:j])
             if reached and fewer and rest_free(model, p[-1], directions[j:], curvatures[j:], step):
