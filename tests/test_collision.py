@@ -287,10 +287,10 @@ def test_motion_free_is_conservative_and_tight(seed: int) -> None:
 def test_squared_edt_equals_scipy(seed: int) -> None:
     from scipy.ndimage import distance_transform_edt
 
-    from parkplan.collision import _squared_edt
+    from parkplan.collision import squared_distance_transform
 
     rng = np.random.default_rng(seed)
     shape = (int(rng.integers(1, 60)), int(rng.integers(1, 60)))
     occ = rng.random(shape) < rng.choice([0.002, 0.05, 0.5])
     occ.flat[rng.integers(occ.size)] = True
-    assert np.array_equal(np.sqrt(_squared_edt(occ)), distance_transform_edt(~occ))
+    assert np.array_equal(np.sqrt(squared_distance_transform(occ)), distance_transform_edt(~occ))

@@ -205,7 +205,10 @@ def _clearance_field(edges, verts, poly_start, bounds, polys) -> tuple[np.ndarra
     nx, ny = int(math.ceil(extent[0] / h)), int(math.ceil(extent[1] / h))
     occ = _occupancy(edges, verts, poly_start, lo[0], lo[1], h, nx, ny)
     # No occupied cell: every obstacle lies beyond the grid (handled by the edge term below).
-    dist = np.sqrt(_squared_edt(occ)) * h - math.sqrt(2.0) * h if occ.any() else np.full((ny, nx), np.inf)
+    if occ.any():
+        dist = np.sqrt(squared_distance_transform(occ)) * h - math.sqrt(2.0) * h
+    else:
+        dist = np.full((ny, nx), np.inf)
     # Obstacles beyond the grid are at least as far as the grid's edge.
     cx = np.arange(nx) + 0.5
     cy = np.arange(ny) + 0.5
@@ -218,7 +221,7 @@ def _clearance_field(edges, verts, poly_start, bounds, polys) -> tuple[np.ndarra
 
 
 @njit(cache=True)
-def _squared_edt(occ: np.ndarray) -> np.ndarray:
+def squared_distance_transform(occ: np.ndarray) -> np.ndarray:
     """Squared Euclidean distance (in cells) from each cell centre to the nearest occupied one.
 
     Exact, in two passes (Felzenszwalb and Huttenlocher, "Distance transforms of sampled

@@ -61,10 +61,10 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 import shapely
-from scipy.ndimage import distance_transform_edt
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import dijkstra
 
+from parkplan.collision import squared_distance_transform
 from parkplan.frames import points_from, poses_from, poses_to
 from parkplan.scenario import Scenario, ScenarioError
 from parkplan.vehicle import Vehicle
@@ -387,7 +387,10 @@ def _clearance(
         first = np.repeat(np.cumsum(n) - n, n)
         t = (np.arange(int(n.sum())) - first) / np.repeat(n - 1, n)
         _mark(occupied, np.repeat(a, n, axis=0) + t[:, None] * np.repeat(b - a, n, axis=0), x0, y0, cell)
-    out = np.full((ny, nx), np.inf) if not occupied.any() else distance_transform_edt(~occupied) * cell
+    if occupied.any():
+        out = np.sqrt(squared_distance_transform(occupied)) * cell
+    else:
+        out = np.full((ny, nx), np.inf)
     if region.is_bounds:
         i, j = np.meshgrid(np.arange(nx), np.arange(ny))
         cx, cy = x0 + (i + 0.5) * cell, y0 + (j + 0.5) * cell
