@@ -111,7 +111,8 @@ def _summary(scenario: Scenario, result, check, load_s: float | None = None) -> 
     click.echo(f"time       {ms['total_time_s']:.1f} ms total (target tree {ms['tree_time_s']:.1f} ms, "
                f"search {ms['plan_time_s']:.1f} ms, smoothing {ms['smooth_time_s']:.1f} ms)")
     if load_s is not None:
-        click.echo(f"           and before it {1e3 * load_s:.0f} ms, once per process, to load the kernels")
+        click.echo(f"           and before it {1e3 * load_s:.0f} ms, once per process, to load the kernels "
+                   "(the first run after installing compiles them)")
     if result.path is not None:
         p = result.path
         rrt = int((p.source == 0).sum())
