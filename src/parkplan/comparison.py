@@ -13,10 +13,9 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path as FilePath
 
-import numpy as np
-
 from parkplan.figures import _map_axes, _new_figure, _save, _shared_legend
 from parkplan.plotting import draw_path, draw_scenario
+from parkplan.region import box_around
 from parkplan.result import PlanResult
 from parkplan.scenario import Scenario
 
@@ -106,11 +105,6 @@ def comparison_figure(
 
 
 def _view(scenario: Scenario):
-    """The bounds, or a box around start, goal and obstacles."""
-    if scenario.bounds is not None:
-        x0, x1, y0, y1 = scenario.bounds
-        return x0 - 0.3, x1 + 0.3, y0 - 0.5, y1 + 0.5
-    v = scenario.vehicle
-    pts = np.vstack([v.footprint(scenario.start), v.footprint(scenario.goal), *scenario.obstacles])
-    (x0, y0), (x1, y1) = pts.min(axis=0) - 1.0, pts.max(axis=0) + 1.0
-    return x0, x1, y0, y1
+    """The bounds, or the box around start, goal and obstacles grown by a car length; a margin."""
+    x0, x1, y0, y1 = box_around(scenario, scenario.vehicle.length)
+    return x0 - 0.3, x1 + 0.3, y0 - 0.5, y1 + 0.5

@@ -33,7 +33,7 @@ from numba import njit
 
 from parkplan.collision import CollisionModel, pose_free
 from parkplan.poses import angle_diff, compose, inverse, pose_distance
-from parkplan.pursuit import Motions, resolve, within
+from parkplan.pursuit import Motions, largest_curvature, resolve, within
 from parkplan.reeds_shepp import TINY_PIECE, rs_words
 from parkplan.replay import direction_changes, rest_free, rest_transforms
 from parkplan.vehicle import arc_step
@@ -310,7 +310,7 @@ def _rs_references(
     pursues them) and the direction of each. Words that would exceed the allowance are left out;
     the rest are ordered by direction changes (with ``before`` and ``after``), then length.
     """
-    kmax = np.max(np.abs(mo.kappa))
+    kmax = largest_curvature(mo)
     kinds, lens, npieces = rs_words(start[0], start[1], start[2], target[0], target[1], target[2], 1.0 / kmax)
     n_words = kinds.shape[0]
     keys = np.full(n_words, np.inf)

@@ -162,6 +162,15 @@ def resolve(
 
 
 @njit(cache=True)
+def largest_curvature(mo: Motions) -> float:
+    """The largest |curvature| of the steering grid (no temporary array: called per pursuit chain)."""
+    k = 0.0
+    for i in range(mo.kappa.shape[0]):
+        k = max(k, abs(mo.kappa[i]))
+    return k
+
+
+@njit(cache=True)
 def within(x: float, y: float, yaw: float, tx: float, ty: float, tyaw: float, tol_xy: float, tol_yaw: float):
     """Is pose (x, y, yaw) within ``tol_xy`` metres and ``tol_yaw`` radians of the target?"""
     return (x - tx) ** 2 + (y - ty) ** 2 <= tol_xy * tol_xy and abs(wrap(yaw - tyaw)) <= tol_yaw
@@ -207,7 +216,7 @@ def pursue(
     ks = np.empty(max_steps, dtype=np.int64)
     poses[0] = start
     x, y, yaw = start[0], start[1], start[2]
-    turn = mo.step * np.max(np.abs(mo.kappa))
+    turn = mo.step * largest_curvature(mo)
     for i in range(max_steps):
         left = max_steps - i
         far = math.hypot(x - target[0], y - target[1]) - reach_xy > left * mo.step + 1e-9
