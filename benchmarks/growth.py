@@ -3,8 +3,8 @@
 Three measurements, each printed as a table and drawn in ``docs/img/growth.png``:
 
 1. Time per RRT step as basic RRT's tree grows (the goal tolerance is made unreachable so the
-   search runs its whole budget): same seed, budgets of 2,000 ... 20,000 steps; the time of each
-   further 2,000 steps is the difference between consecutive budgets (same seed, same prefix).
+   search runs its whole budget): same seed, budgets of 2,000 ... 20,000 steps; the average time
+   per step of each budget (median of five runs).
 2. Model-based planning time against the number of obstacles in the lot: the built-in
    perpendicular lot plus N small posts (2 cm squares) in a 0.4 m strip along the far kerb of the
    aisle, N = 10, 100, 1000, so the problem stays the same and only the obstacle count grows.
@@ -38,18 +38,20 @@ def _cpu(fn):
     return time.process_time() - t, out
 
 
-def per_step(seed: int = 1) -> list[tuple[int, float]]:
-    """(tree nodes, microseconds per step) for successive blocks of basic-RRT steps."""
+def per_step(seed: int = 1, repeats: int = 5) -> list[tuple[int, float]]:
+    """(tree nodes, microseconds per step on average so far) as basic RRT's tree grows: budgets of
+    2,000 ... 20,000 steps of the same seed (so the same tree prefix), each budget's CPU time the
+    median of ``repeats`` runs. (Differences of consecutive budgets were too noisy on this machine.)"""
     sc = perpendicular_lot()
-    rows, prev_t = [], 0.0
+    rows = []
     for budget in range(2000, 20001, 2000):
         s = PlannerSettings(method="rrt", stop="paper", max_steps=budget, goal_tolerance_xy=1e-9,
                             goal_tolerance_yaw=1e-12, time_limit_s=600)  # fmt: skip
         planner = ParkingPlanner(sc, s)
         planner.plan(seed)  # warm
-        t, r = _cpu(lambda p=planner: p.plan(seed))
-        rows.append((r.stats["tree_nodes"], 1e6 * (t - prev_t) / 2000))
-        prev_t = t
+        runs = [_cpu(lambda p=planner: p.plan(seed)) for _ in range(repeats)]
+        t = float(np.median([x for x, _ in runs]))
+        rows.append((runs[0][1].stats["tree_nodes"], 1e6 * t / budget))
     return rows
 
 
@@ -99,7 +101,7 @@ def main() -> None:
     ap.add_argument("--out", default="docs/img/growth.png")
     args = ap.parse_args()
     steps = per_step()
-    print("basic RRT: tree nodes -> us per step")
+    print("basic RRT: tree nodes -> average us per step so far")
     for n, us in steps:
         print(f"  {n:7d} {us:8.1f}")
     obst = model_times({n: with_posts(n) for n in (10, 100, 1000)}, args.seeds)
@@ -139,8 +141,8 @@ def _plot(steps, obst, dist, plain, out: Path) -> None:
     fig, axes = plt.subplots(1, 3, figsize=(14, 4.2), dpi=120)
     n, us = zip(*steps, strict=True)
     axes[0].plot(n, us, "o-")
-    axes[0].set(xlabel="RRT tree nodes", ylabel="CPU time per step [us]", title="basic RRT: time per step",
-                ylim=(0, max(us) * 1.3))  # fmt: skip
+    axes[0].set(xlabel="RRT tree nodes", ylabel="average CPU time per step so far [us]",
+                title="basic RRT: time per step", ylim=(0, max(us) * 1.3))  # fmt: skip
     for ax, rows, xl, title in ((axes[1], obst, "obstacles in the lot", "vs obstacle count"),
                                 (axes[2], dist, "start to slot [m]", "vs start distance")):  # fmt: skip
         x = [r["label"] for r in rows]
