@@ -102,6 +102,7 @@ def build_model(
     resolution: float = 0.05,
     cell_size: float = 1.0,
     clearance: bool = True,
+    field_box: tuple[float, float, float, float] | None = None,
 ) -> CollisionModel:
     """Build the arrays of a :class:`CollisionModel`.
 
@@ -122,6 +123,10 @@ def build_model(
     clearance : bool
         Build the clearance field of the quick accept test (a few ms; worth it for a search, not
         for a one-off check of a few poses). Without it every query takes the exact test.
+    field_box : (xmin, xmax, ymin, ymax), optional
+        Where the body can be (for example a bounds box turned into walls by a change of frame):
+        the clearance field covers only this box plus 1 m, as it does ``bounds``. Queries outside
+        the field take the exact test, so the box changes only speed, never an answer.
     """
     if not resolution > 0:
         raise ValueError(f"resolution: must be positive, got {resolution!r}")
@@ -159,7 +164,8 @@ def build_model(
     body = np.array(
         [vehicle.rear_overhang, vehicle.length - vehicle.rear_overhang, 0.5 * vehicle.width, margin]
     )
-    clear, clear_grid = _clearance_field(edges, verts, poly_start, b, polys) if clearance else (
+    reach = b if field_box is None else _meet(b, np.asarray(field_box, dtype=float))
+    clear, clear_grid = _clearance_field(edges, verts, poly_start, reach, polys) if clearance else (
         np.zeros((0, 0)), np.zeros(3))  # fmt: skip
     return CollisionModel(
         edges=np.ascontiguousarray(edges),
@@ -180,6 +186,11 @@ def build_model(
     )
 
 
+def _meet(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """The intersection of two (xmin, xmax, ymin, ymax) boxes (infinite sides allowed)."""
+    return np.array([max(a[0], b[0]), min(a[1], b[1]), max(a[2], b[2]), min(a[3], b[3])])
+
+
 #: Cell edge of the clearance field [m], and the most cells it may have.
 CLEAR_CELL = 0.1
 MAX_CLEAR_CELLS = 1 << 22
@@ -190,34 +201,46 @@ N_DISCS = 5
 
 
 def _clearance_field(edges, verts, poly_start, bounds, polys) -> tuple[np.ndarray, np.ndarray]:
-    """The conservative clearance grid of the quick accept test (module docstring)."""
+    """The conservative clearance grid of the quick accept test (module docstring), over the
+    obstacles plus ``CLEAR_PAD``, cut to ``bounds`` plus 1 m on each finite side."""
     if len(polys) == 0:
         return np.zeros((0, 0)), np.zeros(3)
     lo = verts.min(axis=0) - CLEAR_PAD
     hi = verts.max(axis=0) + CLEAR_PAD
-    if np.all(np.isfinite(bounds)):  # only the region the car may enter matters
-        lo = np.maximum(lo, [bounds[0] - 1.0, bounds[2] - 1.0])
-        hi = np.minimum(hi, [bounds[1] + 1.0, bounds[3] + 1.0])
+    # Only the region the car may enter matters.
+    lo = np.maximum(lo, [bounds[0] - 1.0, bounds[2] - 1.0])
+    hi = np.minimum(hi, [bounds[1] + 1.0, bounds[3] + 1.0])
     if np.any(hi <= lo):
         return np.zeros((0, 0)), np.zeros(3)
     extent = hi - lo
     h = max(CLEAR_CELL, math.sqrt(extent[0] * extent[1] / MAX_CLEAR_CELLS))
     nx, ny = int(math.ceil(extent[0] / h)), int(math.ceil(extent[1] / h))
     occ = _occupancy(edges, verts, poly_start, lo[0], lo[1], h, nx, ny)
-    # No occupied cell: every obstacle lies beyond the grid (handled by the edge term below).
-    if occ.any():
-        dist = np.sqrt(squared_distance_transform(occ)) * h - math.sqrt(2.0) * h
-    else:
-        dist = np.full((ny, nx), np.inf)
-    # Obstacles beyond the grid are at least as far as the grid's edge.
-    cx = np.arange(nx) + 0.5
-    cy = np.arange(ny) + 0.5
-    to_edge_x = np.minimum(cx, nx - cx) * h
-    to_edge_y = np.minimum(cy, ny - cy) * h
-    edge = np.minimum(to_edge_x[None, :], to_edge_y[:, None]) - h / math.sqrt(2.0)
-    clear = np.maximum(np.minimum(dist, edge), 0.0)
-    clear[occ] = 0.0
+    # No occupied cell: every obstacle lies beyond the grid (handled by the edge term).
+    sq = squared_distance_transform(occ) if occ.any() else None
+    clear = _clearance_from(sq, occ, h)
     return np.ascontiguousarray(clear), np.array([lo[0], lo[1], h])
+
+
+@njit(cache=True)
+def _clearance_from(sq, occ: np.ndarray, h: float) -> np.ndarray:
+    """Per cell, the lower bound on the distance to any obstacle point: the distance between the
+    cell centres less a cell diagonal, and at most the distance to the grid's edge less half a
+    diagonal (obstacles beyond the grid are at least that far); 0 in occupied cells. ``sq``
+    (squared distances in cells) is None when no cell is occupied."""
+    ny, nx = occ.shape
+    clear = np.empty((ny, nx))
+    diag, half_diag = math.sqrt(2.0) * h, h / math.sqrt(2.0)
+    for j in range(ny):
+        ey = min(j + 0.5, ny - (j + 0.5)) * h
+        for i in range(nx):
+            if occ[j, i]:
+                clear[j, i] = 0.0
+                continue
+            d = np.inf if sq is None else math.sqrt(sq[j, i]) * h - diag
+            e = min(min(i + 0.5, nx - (i + 0.5)) * h, ey) - half_diag
+            clear[j, i] = max(min(d, e), 0.0)
+    return clear
 
 
 @njit(cache=True)
@@ -583,6 +606,8 @@ class CollisionChecker:
         Swept-motion resolution [m] (see module docstring).
     clearance : bool
         Build the quick accept's clearance field (see :func:`build_model`).
+    field_box : (xmin, xmax, ymin, ymax), optional
+        Where the body can be; limits the clearance field (see :func:`build_model`).
 
     Examples
     --------
@@ -604,9 +629,11 @@ class CollisionChecker:
         margin: float = 0.0,
         resolution: float = 0.05,
         clearance: bool = True,
+        field_box: tuple[float, float, float, float] | None = None,
     ) -> None:
         self.vehicle = vehicle
-        self.model = build_model(obstacles, vehicle, bounds, margin, resolution, clearance=clearance)
+        self.model = build_model(obstacles, vehicle, bounds, margin, resolution, clearance=clearance,
+                                 field_box=field_box)  # fmt: skip
 
     def pose_free(self, poses: np.ndarray) -> np.ndarray:
         """Boolean array: which of the poses (N, 3) are collision-free."""

@@ -145,7 +145,8 @@ class ParkingPlanner:
         v = scenario.vehicle
         self.slot: SlotClass | None = classify(local) if s.method == "model" else None
         self.checker = checker if _fits(checker, local, s) else CollisionChecker(
-            local.obstacles, v, local.bounds, s.safety_margin, s.collision_resolution
+            local.obstacles, v, local.bounds, s.safety_margin, s.collision_resolution,
+            field_box=_box_of(local.meta.get("bounds_box")),
         )
         self.invalid: tuple[Status, str] | None = None
         self.target: TargetTree | None = None
@@ -234,6 +235,14 @@ def _fits(checker: CollisionChecker | None, local: Scenario, s: PlannerSettings)
         m.verts.shape == verts.shape and np.array_equal(m.verts, verts) and np.array_equal(m.bounds, bounds)
         and m.body[3] == s.safety_margin and m.resolution == s.collision_resolution
     )  # fmt: skip
+
+
+def _box_of(corners) -> tuple[float, float, float, float] | None:
+    """The axis-aligned box around a rotated bounds box's corners (walls in this frame), if any."""
+    if corners is None:
+        return None
+    c = np.asarray(corners, dtype=float)
+    return float(c[:, 0].min()), float(c[:, 0].max()), float(c[:, 1].min()), float(c[:, 1].max())
 
 
 def _tree_to_frame(tree: TargetTree, frame: np.ndarray) -> TargetTree:
