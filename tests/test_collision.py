@@ -294,3 +294,22 @@ def test_squared_edt_equals_scipy(seed: int) -> None:
     occ = rng.random(shape) < rng.choice([0.002, 0.05, 0.5])
     occ.flat[rng.integers(occ.size)] = True
     assert np.array_equal(np.sqrt(squared_distance_transform(occ)), distance_transform_edt(~occ))
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_field_box_changes_no_answer(seed: int) -> None:
+    """A field cut to a box (or no field at all) gives every pose and motion the same verdict."""
+    rng = np.random.default_rng(seed)
+    v = Vehicle()
+    obstacles = [_star_polygon(rng, 9, rng.uniform(-12, 12, 2), 0.5, 2.5) for _ in range(12)]
+    cut = CollisionChecker(obstacles, v, field_box=(-4.0, 5.0, -6.0, 3.0))
+    full, bare = CollisionChecker(obstacles, v), CollisionChecker(obstacles, v, clearance=False)
+    assert 0 < cut.model.clear.size < full.model.clear.size
+    poses = _random_poses(rng, 3000, np.array([-15.0, -15.0]), np.array([15.0, 15.0]))
+    verdicts = [c.pose_free(poses) for c in (cut, full, bare)]
+    assert verdicts[0].any() and not verdicts[0].all()
+    assert np.array_equal(verdicts[0], verdicts[1]) and np.array_equal(verdicts[0], verdicts[2])
+    for p in poses[:400]:
+        steer, direction = float(rng.uniform(-0.5, 0.5)), int(rng.choice([-1, 1]))
+        moves = {c.motion_free(p, steer, direction, 0.5) for c in (cut, full, bare)}
+        assert len(moves) == 1
