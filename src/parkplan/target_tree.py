@@ -121,6 +121,11 @@ class TreeSettings:
     search_max_nodes: int = 200_000
     search_max_exits: int = 16
     turn_round_tol_deg: float = 90.0
+    open_search_motions: int = 10
+    open_search_steers: int = 11
+    open_search_cell: float = 0.2
+    open_search_yaw_cell_deg: float = 4.0
+    open_search_max_nodes: int = 20_000
 
     def __post_init__(self) -> None:
         if self.nodes_per_line < 1:
@@ -129,12 +134,15 @@ class TreeSettings:
             raise ValueError(f"open_steers: must be at least 1, got {self.open_steers}")
         if self.max_shuffles < 0:
             raise ValueError(f"max_shuffles: must be non-negative, got {self.max_shuffles}")
-        for name in ("search_steers", "search_max_nodes", "search_max_exits"):
+        for name in ("search_steers", "search_max_nodes", "search_max_exits", "open_search_steers",
+                     "open_search_max_nodes"):
             if getattr(self, name) < 0:
                 raise ValueError(f"{name}: must be non-negative, got {getattr(self, name)}")
         if not 0.0 <= self.turn_round_tol_deg <= 180.0:
             raise ValueError(f"turn_round_tol_deg: must lie in [0, 180], got {self.turn_round_tol_deg!r}")
-        for name in ("search_cell", "search_yaw_cell_deg"):
+        if self.open_search_motions < 1:
+            raise ValueError(f"open_search_motions: must be at least 1, got {self.open_search_motions}")
+        for name in ("search_cell", "search_yaw_cell_deg", "open_search_cell", "open_search_yaw_cell_deg"):
             if not getattr(self, name) > 0:
                 raise ValueError(f"{name}: must be positive, got {getattr(self, name)!r}")
         for name in ("line_length", "max_line_length", "max_line_turn_deg", "steer_step_deg", "max_straight",
@@ -520,15 +528,92 @@ def open_tree(
 ) -> TargetTree:
     """Open tree (no enclosing slot): straight from the goal at ``open_steers`` fixed angles evenly
     from -max to max steering, forward and in reverse (2 x 17 lines by default)."""
-    steers = np.linspace(-vehicle.max_steer, vehicle.max_steer, settings.open_steers)
-    if settings.open_steers == 1:
-        steers = np.zeros(1)
+    steers = _open_steers(vehicle, settings)
     lines, dropped = [], 0
     for d in (1, -1):
         more, lost = _fixed_angle_lines(model, vehicle, goal, [], goal, d, steers, settings, 0.0, 0)
         lines += more
         dropped += lost
     return TargetTree("open", goal, tuple(lines), dropped, settings)
+
+
+def _open_steers(vehicle: Vehicle, settings: TreeSettings) -> np.ndarray:
+    """The open tree's fixed angles: ``open_steers`` evenly from -max to max (0 alone for one)."""
+    if settings.open_steers == 1:
+        return np.zeros(1)
+    return np.linspace(-vehicle.max_steer, vehicle.max_steer, settings.open_steers)
+
+
+def _head_free(model: CollisionModel, goal: np.ndarray, segs: list, step: float) -> np.ndarray | None:
+    """The pose after the (kappa, direction, motions) segments from ``goal``, each motion of ``step``
+    checked; None if one collides."""
+    pose = np.asarray(goal, dtype=float)
+    for k, d, n in segs:
+        if free_run(model, pose[0], pose[1], pose[2], k, d * step, n) < n:
+            return None
+        pose = _advance(pose, k, d, n, step)
+    return pose
+
+
+def _nodes_on_head(line: Line) -> Line:
+    """``line`` with more nodes, at its node spacing, along its head (the search's moves) down to the goal.
+
+    A join far up a long line must be exact to a fraction of a degree (the replayed line turns its
+    error about the goal, tens of metres away), so the head's poses, nearer the goal, are
+    candidates too; where a body there overlaps the parked car, :func:`handover` drops them.
+    """
+    arc = len(line.poses) - 1 - line.straight_steps
+    spacing = max(int(line.node_index[-1] - line.node_index[-2]) if len(line.node_index) > 1 else 1, 1)
+    head = np.arange(arc, len(line.poses) - 1, spacing, dtype=np.int64)
+    return replace(line, node_index=np.concatenate((line.node_index, head)))
+
+
+def open_search_tree(model: CollisionModel, vehicle: Vehicle, goal: np.ndarray, settings: TreeSettings):
+    """Lines out of a cramped open goal, where no single fixed-angle line is complete.
+
+    A fewest-cusp search (the kernel of :func:`search_tree`) over *moves* of ``open_search_motions``
+    motions (1 m) at ``open_search_steers`` steering values, forward or reverse, poses merged on a
+    coarse grid (``open_search_cell``, ``open_search_yaw_cell_deg``), finds *escapes*: poses from
+    which a fixed-angle run of the full line length is free, at most ``search_max_exits`` for each
+    gear of that run. From each escape the open tree's fixed angles leave in that gear; the complete
+    lines are kept. Each move is replayed as single motions (and checked again), so every motion
+    of every line is one step, as in every tree. Long moves keep the search small (it explores
+    the free space reachable with few cusps at a car's scale, not the 0.01 m of a slot search),
+    and where the goal sits in a pocket at the bottom of a winding channel (TPCAP case 20) the
+    escapes lie up the channel, past the pocket's manoeuvre: the RRT meets lines there instead of
+    finding the turn into the pocket itself.
+
+    Returns (lines, cusps of the longest head, node counts of the two searches).
+    """
+    step, kmax = vehicle.step, vehicle.max_curvature
+    macro = settings.open_search_motions
+    per = settings.nodes_per_line
+    max_arc = per * max(1, int(settings.line_length / (per * step) + 1e-9))
+    kappas = np.linspace(-kmax, kmax, max(settings.open_search_steers, 1))
+    test = np.linspace(-kmax, kmax, 5)
+    steers = _open_steers(vehicle, settings)
+    g = np.asarray(goal, dtype=float)
+    lines: list[Line] = []
+    cusps, searched = 0, []
+    for d in (1, -1):
+        poses, parent, kap, dirs, found = _escape_search(
+            model, g, vehicle.center_offset, kappas, macro * step, settings.open_search_cell,
+            math.radians(settings.open_search_yaw_cell_deg), False, 1, -math.inf, d, test,
+            int(math.ceil(max_arc / macro)), settings.open_search_max_nodes, settings.search_max_exits,
+            0.0, 4.0,
+        )  # fmt: skip
+        searched.append(len(poses))
+        for node in found:
+            segs = [(k, dd, n * macro) for k, dd, n in _segments(parent, kap, dirs, int(node))]
+            base = _head_free(model, g, segs, step)
+            if base is None:
+                continue
+            more, _ = _fixed_angle_lines(model, vehicle, g, segs, base, d, steers, settings, 0.0, 0)
+            complete = [_nodes_on_head(line) for line in more if line.complete]
+            lines += complete
+            if complete:
+                cusps = max(cusps, _cusps(segs))
+    return lines, cusps, searched
 
 
 def _lateral_shift(goal: np.ndarray, pose: np.ndarray, offset: float) -> float:
@@ -936,7 +1021,7 @@ def build_tree(
     if kind == "parallel":
         tree = parallel_tree(model, vehicle, parked, s)
     elif kind == "open":  # no slot to leave: the lines are all there is
-        return _run_on(open_tree(model, vehicle, parked[0], s), model, vehicle, s)
+        return _run_on(_open_with_fallback(model, vehicle, parked[0], s, shuffle), model, vehicle, s)
     else:
         exits = tuple(exits) or ((1,) if kind == "perpendicular" else (-1,))
         tree = TREE_BUILDERS[kind](model, vehicle, parked[0], s, exits)
@@ -954,6 +1039,19 @@ def build_tree(
         better = _score(list(other.lines)) > _score(list(tree.lines))
         tree = other if better else replace(tree, note=other.note)
     return _run_on(tree, model, vehicle, s)
+
+
+def _open_with_fallback(model, vehicle, goal, settings: TreeSettings, fallback: bool) -> TargetTree:
+    """The open tree; where none of its lines is complete (and ``fallback``), with the lines of
+    :func:`open_search_tree` added (strategy "search-k")."""
+    tree = open_tree(model, vehicle, goal, settings)
+    if not fallback or any(line.complete for line in tree.lines) or settings.open_search_max_nodes <= 0:
+        return tree
+    more, cusps, searched = open_search_tree(model, vehicle, goal, settings)
+    note = f"open search: {searched[0]} + {searched[1]} poses, {len(more)} complete lines"
+    if not more:
+        return replace(tree, note=note)
+    return replace(tree, lines=tree.lines + tuple(more), strategy=f"search-{cusps}", note=note)
 
 
 def _run_on(tree: TargetTree, model: CollisionModel, vehicle: Vehicle, settings: TreeSettings) -> TargetTree:
