@@ -583,7 +583,7 @@ def open_search_tree(model: CollisionModel, vehicle: Vehicle, goal: np.ndarray, 
     escapes lie up the channel, past the pocket's manoeuvre: the RRT meets lines there instead of
     finding the turn into the pocket itself.
 
-    Returns (lines, cusps of the longest head, node counts of the two searches).
+    Returns (lines, most direction changes in a line, node counts of the two searches).
     """
     step, kmax = vehicle.step, vehicle.max_curvature
     macro = settings.open_search_motions
@@ -611,8 +611,7 @@ def open_search_tree(model: CollisionModel, vehicle: Vehicle, goal: np.ndarray, 
             more, _ = _fixed_angle_lines(model, vehicle, g, segs, base, d, steers, settings, 0.0, 0)
             complete = [_nodes_on_head(line) for line in more if line.complete]
             lines += complete
-            if complete:
-                cusps = max(cusps, _cusps(segs))
+            cusps = max([cusps, *(int(np.count_nonzero(np.diff(line.directions))) for line in complete)])
     return lines, cusps, searched
 
 
