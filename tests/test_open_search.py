@@ -48,7 +48,8 @@ def test_fallback_only_where_no_line_is_complete(trees) -> None:
     assert with_search.strategy.startswith("search-")
     assert sum(line.complete for line in with_search.lines) >= 10
     n = len(without.lines)  # the one-move lines stay, first
-    assert all(np.array_equal(a.poses, b.poses) for a, b in zip(with_search.lines[:n], without.lines, strict=True))
+    pairs = zip(with_search.lines[:n], without.lines, strict=True)
+    assert all(np.array_equal(a.poses, b.poses) for a, b in pairs)
     assert "open search" in with_search.note
 
 

@@ -24,7 +24,13 @@ they work for any goal a user describes:
   :mod:`parkplan.classify` (``exits``: forward for a car parked in reverse, reverse for one parked
   nose in, both for a drive-through stall); each exit adds its lines;
 * **open** (no enclosing slot): fixed angles straight from the goal, ``open_steers`` = 17 evenly
-  from -max to max steering (0 included), forward and in reverse: 2 x 17 = 34 lines, 680 nodes;
+  from -max to max steering (0 included), forward and in reverse: 2 x 17 = 34 lines, 680 nodes.
+  Where none of them is complete (a goal in a cramped place), the **open search**
+  (:func:`open_search_tree`) adds lines: a fewest-cusp search over 1 m moves for poses from which
+  a full fixed-angle line is free, in each gear, and those lines, with nodes along their heads as
+  well. In TPCAP case 20 (a pocket at the bottom of a winding channel: every one-move line ends
+  within 2.5 m of the goal) the escapes lie up the channel, 1-3 cusps out, and over seeds 0-19 at
+  0.75 rad the median RRT steps fell from 62,838 to 12,615 and the paths' cusps from 19 to 1;
 * when the one-move strategy yields no complete line (a slot too short or narrow), the planner
   asks for two multi-move fallbacks in turn, keeping one only if it has more complete lines:
   the **shuffle** (:func:`parallel_shuffle_tree`, :func:`slot_shuffle_tree`): full-lock moves,
@@ -100,7 +106,9 @@ class TreeSettings:
     ``line_length`` is the fixed-angle length a complete line needs; for the kinds in
     ``extend_kinds`` complete lines run on where free up to ``max_line_length`` and a turn of
     ``max_line_turn_deg``. ``turn_round_tol_deg`` (0: off) is the heading tolerance of the
-    turned-round lines of :func:`search_tree`.
+    turned-round lines of :func:`search_tree`. The ``open_search_*`` fields set the open goal's
+    search (:func:`open_search_tree`): motions per move, steering values, merge grid, node budget
+    per gear (0: off).
     """
 
     nodes_per_line: int = 20
@@ -568,7 +576,8 @@ def _nodes_on_head(line: Line) -> Line:
     return replace(line, node_index=np.concatenate((line.node_index, head)))
 
 
-def open_search_tree(model: CollisionModel, vehicle: Vehicle, goal: np.ndarray, settings: TreeSettings):
+def open_search_tree(model: CollisionModel, vehicle: Vehicle, goal: np.ndarray,
+                     settings: TreeSettings) -> tuple[list[Line], int, list[int]]:  # fmt: skip
     """Lines out of a cramped open goal, where no single fixed-angle line is complete.
 
     A fewest-cusp search (the kernel of :func:`search_tree`) over *moves* of ``open_search_motions``
