@@ -136,25 +136,34 @@ class TreeSettings:
     open_search_max_nodes: int = 20_000
 
     def __post_init__(self) -> None:
+        self._check_open_search()
         if self.nodes_per_line < 1:
             raise ValueError(f"nodes_per_line: must be at least 1, got {self.nodes_per_line}")
         if self.open_steers < 1:
             raise ValueError(f"open_steers: must be at least 1, got {self.open_steers}")
         if self.max_shuffles < 0:
             raise ValueError(f"max_shuffles: must be non-negative, got {self.max_shuffles}")
-        for name in ("search_steers", "search_max_nodes", "search_max_exits", "open_search_steers",
-                     "open_search_max_nodes"):
+        for name in ("search_steers", "search_max_nodes", "search_max_exits"):
             if getattr(self, name) < 0:
                 raise ValueError(f"{name}: must be non-negative, got {getattr(self, name)}")
         if not 0.0 <= self.turn_round_tol_deg <= 180.0:
             raise ValueError(f"turn_round_tol_deg: must lie in [0, 180], got {self.turn_round_tol_deg!r}")
-        if self.open_search_motions < 1:
-            raise ValueError(f"open_search_motions: must be at least 1, got {self.open_search_motions}")
-        for name in ("search_cell", "search_yaw_cell_deg", "open_search_cell", "open_search_yaw_cell_deg"):
+        for name in ("search_cell", "search_yaw_cell_deg"):
             if not getattr(self, name) > 0:
                 raise ValueError(f"{name}: must be positive, got {getattr(self, name)!r}")
         for name in ("line_length", "max_line_length", "max_line_turn_deg", "steer_step_deg", "max_straight",
                      "parallel_max_backup"):
+            if not getattr(self, name) > 0:
+                raise ValueError(f"{name}: must be positive, got {getattr(self, name)!r}")
+
+    def _check_open_search(self) -> None:
+        """The ``open_search_*`` fields (kept apart from the slot search's checks)."""
+        if self.open_search_motions < 1:
+            raise ValueError(f"open_search_motions: must be at least 1, got {self.open_search_motions}")
+        for name in ("open_search_steers", "open_search_max_nodes"):
+            if getattr(self, name) < 0:
+                raise ValueError(f"{name}: must be non-negative, got {getattr(self, name)}")
+        for name in ("open_search_cell", "open_search_yaw_cell_deg"):
             if not getattr(self, name) > 0:
                 raise ValueError(f"{name}: must be positive, got {getattr(self, name)!r}")
 
