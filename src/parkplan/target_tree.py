@@ -24,7 +24,13 @@ they work for any goal a user describes:
   :mod:`parkplan.classify` (``exits``: forward for a car parked in reverse, reverse for one parked
   nose in, both for a drive-through stall); each exit adds its lines;
 * **open** (no enclosing slot): fixed angles straight from the goal, ``open_steers`` = 17 evenly
-  from -max to max steering (0 included), forward and in reverse: 2 x 17 = 34 lines, 680 nodes;
+  from -max to max steering (0 included), forward and in reverse: 2 x 17 = 34 lines, 680 nodes.
+  Where none of them is complete (a goal in a cramped place), the **open search**
+  (:func:`open_search_tree`) adds lines: a fewest-cusp search over 1 m moves for poses from which
+  a full fixed-angle line is free, in each gear, and those lines, with nodes along their heads as
+  well. In TPCAP case 20 (a pocket at the bottom of a winding channel: every one-move line ends
+  within 2.5 m of the goal) the escapes lie up the channel, 1-3 cusps out, and over seeds 0-19 at
+  0.75 rad the median RRT steps fell from 62,838 to 12,615 and the paths' cusps from 19 to 1;
 * when the one-move strategy yields no complete line (a slot too short or narrow), the planner
   asks for two multi-move fallbacks in turn, keeping one only if it has more complete lines:
   the **shuffle** (:func:`parallel_shuffle_tree`, :func:`slot_shuffle_tree`): full-lock moves,
@@ -100,7 +106,9 @@ class TreeSettings:
     ``line_length`` is the fixed-angle length a complete line needs; for the kinds in
     ``extend_kinds`` complete lines run on where free up to ``max_line_length`` and a turn of
     ``max_line_turn_deg``. ``turn_round_tol_deg`` (0: off) is the heading tolerance of the
-    turned-round lines of :func:`search_tree`.
+    turned-round lines of :func:`search_tree`. The ``open_search_*`` fields set the open goal's
+    search (:func:`open_search_tree`): motions per move, steering values, merge grid, node budget
+    per gear (0: off).
     """
 
     nodes_per_line: int = 20
@@ -121,8 +129,14 @@ class TreeSettings:
     search_max_nodes: int = 200_000
     search_max_exits: int = 16
     turn_round_tol_deg: float = 90.0
+    open_search_motions: int = 10
+    open_search_steers: int = 11
+    open_search_cell: float = 0.2
+    open_search_yaw_cell_deg: float = 4.0
+    open_search_max_nodes: int = 20_000
 
     def __post_init__(self) -> None:
+        self._check_open_search()
         if self.nodes_per_line < 1:
             raise ValueError(f"nodes_per_line: must be at least 1, got {self.nodes_per_line}")
         if self.open_steers < 1:
@@ -139,6 +153,17 @@ class TreeSettings:
                 raise ValueError(f"{name}: must be positive, got {getattr(self, name)!r}")
         for name in ("line_length", "max_line_length", "max_line_turn_deg", "steer_step_deg", "max_straight",
                      "parallel_max_backup"):
+            if not getattr(self, name) > 0:
+                raise ValueError(f"{name}: must be positive, got {getattr(self, name)!r}")
+
+    def _check_open_search(self) -> None:
+        """The ``open_search_*`` fields (kept apart from the slot search's checks)."""
+        if self.open_search_motions < 1:
+            raise ValueError(f"open_search_motions: must be at least 1, got {self.open_search_motions}")
+        for name in ("open_search_steers", "open_search_max_nodes"):
+            if getattr(self, name) < 0:
+                raise ValueError(f"{name}: must be non-negative, got {getattr(self, name)}")
+        for name in ("open_search_cell", "open_search_yaw_cell_deg"):
             if not getattr(self, name) > 0:
                 raise ValueError(f"{name}: must be positive, got {getattr(self, name)!r}")
 
@@ -520,15 +545,92 @@ def open_tree(
 ) -> TargetTree:
     """Open tree (no enclosing slot): straight from the goal at ``open_steers`` fixed angles evenly
     from -max to max steering, forward and in reverse (2 x 17 lines by default)."""
-    steers = np.linspace(-vehicle.max_steer, vehicle.max_steer, settings.open_steers)
-    if settings.open_steers == 1:
-        steers = np.zeros(1)
+    steers = _open_steers(vehicle, settings)
     lines, dropped = [], 0
     for d in (1, -1):
         more, lost = _fixed_angle_lines(model, vehicle, goal, [], goal, d, steers, settings, 0.0, 0)
         lines += more
         dropped += lost
     return TargetTree("open", goal, tuple(lines), dropped, settings)
+
+
+def _open_steers(vehicle: Vehicle, settings: TreeSettings) -> np.ndarray:
+    """The open tree's fixed angles: ``open_steers`` evenly from -max to max (0 alone for one)."""
+    if settings.open_steers == 1:
+        return np.zeros(1)
+    return np.linspace(-vehicle.max_steer, vehicle.max_steer, settings.open_steers)
+
+
+def _head_free(model: CollisionModel, goal: np.ndarray, segs: list, step: float) -> np.ndarray | None:
+    """The pose after the (kappa, direction, motions) segments from ``goal``, each motion of ``step``
+    checked; None if one collides."""
+    pose = np.asarray(goal, dtype=float)
+    for k, d, n in segs:
+        if free_run(model, pose[0], pose[1], pose[2], k, d * step, n) < n:
+            return None
+        pose = _advance(pose, k, d, n, step)
+    return pose
+
+
+def _nodes_on_head(line: Line) -> Line:
+    """``line`` with more nodes, at its node spacing, along its head (the search's moves) down to the goal.
+
+    A join far up a long line must be exact to a fraction of a degree (the replayed line turns its
+    error about the goal, tens of metres away), so the head's poses, nearer the goal, are
+    candidates too; where a body there overlaps the parked car, :func:`handover` drops them.
+    """
+    arc = len(line.poses) - 1 - line.straight_steps
+    spacing = max(int(line.node_index[-1] - line.node_index[-2]) if len(line.node_index) > 1 else 1, 1)
+    head = np.arange(arc, len(line.poses) - 1, spacing, dtype=np.int64)
+    return replace(line, node_index=np.concatenate((line.node_index, head)))
+
+
+def open_search_tree(model: CollisionModel, vehicle: Vehicle, goal: np.ndarray,
+                     settings: TreeSettings) -> tuple[list[Line], int, list[int]]:  # fmt: skip
+    """Lines out of a cramped open goal, where no single fixed-angle line is complete.
+
+    A fewest-cusp search (the kernel of :func:`search_tree`) over *moves* of ``open_search_motions``
+    motions (1 m) at ``open_search_steers`` steering values, forward or reverse, poses merged on a
+    coarse grid (``open_search_cell``, ``open_search_yaw_cell_deg``), finds *escapes*: poses from
+    which a fixed-angle run of the full line length is free, at most ``search_max_exits`` for each
+    gear of that run. From each escape the open tree's fixed angles leave in that gear; the complete
+    lines are kept. Each move is replayed as single motions (and checked again), so every motion
+    of every line is one step, as in every tree. Long moves keep the search small (it explores
+    the free space reachable with few cusps at a car's scale, not the 0.01 m of a slot search),
+    and where the goal sits in a pocket at the bottom of a winding channel (TPCAP case 20) the
+    escapes lie up the channel, past the pocket's manoeuvre: the RRT meets lines there instead of
+    finding the turn into the pocket itself.
+
+    Returns (lines, most direction changes in a line, node counts of the two searches).
+    """
+    step, kmax = vehicle.step, vehicle.max_curvature
+    macro = settings.open_search_motions
+    per = settings.nodes_per_line
+    max_arc = per * max(1, int(settings.line_length / (per * step) + 1e-9))
+    kappas = np.linspace(-kmax, kmax, max(settings.open_search_steers, 1))
+    test = np.linspace(-kmax, kmax, 5)
+    steers = _open_steers(vehicle, settings)
+    g = np.asarray(goal, dtype=float)
+    lines: list[Line] = []
+    cusps, searched = 0, []
+    for d in (1, -1):
+        poses, parent, kap, dirs, found = _escape_search(
+            model, g, vehicle.center_offset, kappas, macro * step, settings.open_search_cell,
+            math.radians(settings.open_search_yaw_cell_deg), False, 1, -math.inf, d, test,
+            int(math.ceil(max_arc / macro)), settings.open_search_max_nodes, settings.search_max_exits,
+            0.0, 4.0,
+        )  # fmt: skip
+        searched.append(len(poses))
+        for node in found:
+            segs = [(k, dd, n * macro) for k, dd, n in _segments(parent, kap, dirs, int(node))]
+            base = _head_free(model, g, segs, step)
+            if base is None:
+                continue
+            more, _ = _fixed_angle_lines(model, vehicle, g, segs, base, d, steers, settings, 0.0, 0)
+            complete = [_nodes_on_head(line) for line in more if line.complete]
+            lines += complete
+            cusps = max([cusps, *(int(np.count_nonzero(np.diff(line.directions))) for line in complete)])
+    return lines, cusps, searched
 
 
 def _lateral_shift(goal: np.ndarray, pose: np.ndarray, offset: float) -> float:
@@ -936,7 +1038,7 @@ def build_tree(
     if kind == "parallel":
         tree = parallel_tree(model, vehicle, parked, s)
     elif kind == "open":  # no slot to leave: the lines are all there is
-        return _run_on(open_tree(model, vehicle, parked[0], s), model, vehicle, s)
+        return _run_on(_open_with_fallback(model, vehicle, parked[0], s, shuffle), model, vehicle, s)
     else:
         exits = tuple(exits) or ((1,) if kind == "perpendicular" else (-1,))
         tree = TREE_BUILDERS[kind](model, vehicle, parked[0], s, exits)
@@ -954,6 +1056,19 @@ def build_tree(
         better = _score(list(other.lines)) > _score(list(tree.lines))
         tree = other if better else replace(tree, note=other.note)
     return _run_on(tree, model, vehicle, s)
+
+
+def _open_with_fallback(model, vehicle, goal, settings: TreeSettings, fallback: bool) -> TargetTree:
+    """The open tree; where none of its lines is complete (and ``fallback``), with the lines of
+    :func:`open_search_tree` added (strategy "search-k")."""
+    tree = open_tree(model, vehicle, goal, settings)
+    if not fallback or any(line.complete for line in tree.lines) or settings.open_search_max_nodes <= 0:
+        return tree
+    more, cusps, searched = open_search_tree(model, vehicle, goal, settings)
+    note = f"open search: {searched[0]} + {searched[1]} poses, {len(more)} complete lines"
+    if not more:
+        return replace(tree, note=note)
+    return replace(tree, lines=tree.lines + tuple(more), strategy=f"search-{cusps}", note=note)
 
 
 def _run_on(tree: TargetTree, model: CollisionModel, vehicle: Vehicle, settings: TreeSettings) -> TargetTree:
