@@ -31,6 +31,7 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
+from parkplan.borrowed import borrowed
 from parkplan.collision import CollisionModel, pose_free
 from parkplan.poses import angle_diff, compose, inverse, pose_distance
 from parkplan.pursuit import Motions, largest_curvature, resolve, within
@@ -377,6 +378,7 @@ def _cusp_kernel(
     next cusp. The path never exceeds ``n_raw`` motions plus ``cusp_steps`` per direction change
     removed from ``c_raw`` (the raw RRT part's). The invariant of :mod:`parkplan.smoothing` holds.
     """
+    model, mo, pa = borrowed(model), borrowed(mo), borrowed(pa)  # read-only: no reference counting below
     n_s = pa.n_smooth
     size = max(n_raw + cusp_steps * c_raw, n_s)
     out_p = np.empty((size + 1, 3))

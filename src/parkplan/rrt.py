@@ -31,6 +31,7 @@ import math
 import numpy as np
 from numba import njit
 
+from parkplan.borrowed import borrowed
 from parkplan.collision import CollisionModel, motion_free, pose_free
 from parkplan.poses import angle_diff, compose, inverse, pose_distance
 from parkplan.pursuit import Motions, best_candidate, resolve, within
@@ -228,6 +229,7 @@ def grow(
     steps : int
         Steps run.
     """
+    model, mo = borrowed(model), borrowed(mo)  # read-only: no reference counting below (borrowed.py)
     yaw_order = np.argsort(targets[:, 2])
     yaw_sorted = targets[yaw_order, 2].copy()
     head, nxt, grid = _build_grid(nodes, count, targets, samples)

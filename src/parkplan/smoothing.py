@@ -34,6 +34,7 @@ import math
 import numpy as np
 from numba import njit
 
+from parkplan.borrowed import borrowed
 from parkplan.collision import CollisionModel
 from parkplan.cusp_pass import cusp_pass, suffix_changes
 from parkplan.poses import angle_diff
@@ -55,6 +56,7 @@ def _smooth_kernel(
     tol_yaw: float,
 ):
     """Algorithm 4 over pieces [i, j) in depth-first, left-to-right order, with an explicit stack."""
+    model, mo = borrowed(model), borrowed(mo)  # read-only: no reference counting below (borrowed.py)
     step = mo.step
     rels = rest_transforms(poses)
     end = poses[-1]
