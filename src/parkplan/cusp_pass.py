@@ -153,6 +153,7 @@ def _chain(
     ref_poses: np.ndarray,
     ref_dirs: np.ndarray,
     work: np.ndarray,
+    pinch: np.ndarray,
 ):
     """A chain from ``start`` (standing in for pose ``pos``) towards the junction pose.
 
@@ -161,6 +162,7 @@ def _chain(
     ``to_beat`` direction changes from ``start`` on (``before``: the direction of the motion that
     led to ``start``, 0 if none), stays within ``allowance - cusp_steps * changes`` motions from
     here, and the replayed rest is free; the best one (fewest changes, then fewest motions) wins.
+    ``work`` is the pass's remaining budget and ``pinch`` the rest check's hint (:func:`rest_free`).
 
     Returns
     -------
@@ -222,7 +224,7 @@ def _chain(
             if length > allowance - cusp_steps * t:
                 continue
             work[0] -= pa.directions.shape[0] - q
-            if rest_free(model, poses[i + 1], pa.directions[q:], pa.curvatures[q:], mo.step):
+            if rest_free(model, poses[i + 1], pa.directions[q:], pa.curvatures[q:], mo.step, pinch):
                 best_k, best_t, best_len, best_n = q, t, length, i + 1
         if best_k == n_s and best_n == i + 1:
             break  # at the junction: going on only adds motions
@@ -241,6 +243,7 @@ def _best_chain(
     cusp_steps: int,
     to_beat: int,
     work: np.ndarray,
+    pinch: np.ndarray,
 ):
     """The best chain from ``start`` (see :func:`_chain`): (k, changes, poses, directions, ks), k -1 if none.
 
@@ -256,7 +259,7 @@ def _best_chain(
     for c in range(CHAINS.shape[0]):
         sticky = CHAINS[c, 1] != 0
         k, t, n, p, d, ks, n_run = _chain(model, mo, pa, start, pos, before, CHAINS[c, 0], sticky, allowance,
-                                          cusp_steps, best_t, no_p, no_d, work)  # fmt: skip
+                                          cusp_steps, best_t, no_p, no_d, work, pinch)  # fmt: skip
         if k >= 0:
             best_k, best_t, best_p, best_d, best_ks = k, t, p[: n + 1], d[:n], ks[:n]
         a = 0 if c == 0 else RS_EVERY  # from ``start`` once, then along the sticky chains
@@ -273,7 +276,8 @@ def _best_chain(
                 if not _spot_free(model, ref_p):
                     continue
                 k2, t2, n2, p2, d2, ks2, _ = _chain(model, mo, pa, p[a], pos, prev, ref_d[0], False, left,
-                                                    cusp_steps, best_t - c_a, ref_p, ref_d, work)  # fmt: skip
+                                                    cusp_steps, best_t - c_a, ref_p, ref_d, work,
+                                                    pinch)  # fmt: skip
                 if k2 >= 0:
                     best_k, best_t = k2, c_a + t2
                     best_p = np.vstack((p[: a + 1], p2[1 : n2 + 1]))
@@ -387,12 +391,13 @@ def _cusp_kernel(
     out_p[0] = pa.poses[0]
     m, written, before, pos = 0, 0, 0, 0  # motions and direction changes written; last direction
     work = np.array([WORK_PER_MOTION * n_raw])  # motions the chains may still simulate
+    pinch = np.zeros(1, dtype=np.int64)  # where the last replayed rest collided (replay.rest_free)
     while pos < n_s:
         old = (before != 0 and before != pa.directions[pos]) + pa.suffix[pos]
         if old > 0:
             allowance = n_raw + cusp_steps * (c_raw - written) - m
             best_k, best_t, best_p, best_d, best_ks = _best_chain(
-                model, mo, pa, out_p[m], pos, before, allowance, cusp_steps, old, work
+                model, mo, pa, out_p[m], pos, before, allowance, cusp_steps, old, work, pinch
             )
             if best_k >= 0:
                 for q in range(best_d.shape[0]):

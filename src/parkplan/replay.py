@@ -17,18 +17,43 @@ from parkplan.vehicle import arc_step
 
 @njit(cache=True)
 def rest_free(
-    model: CollisionModel, start: np.ndarray, dirs: np.ndarray, kap: np.ndarray, step: float
+    model: CollisionModel,
+    start: np.ndarray,
+    dirs: np.ndarray,
+    kap: np.ndarray,
+    step: float,
+    pinch: np.ndarray,
 ) -> bool:
     """Are the motions ``dirs``/``kap`` replayed from ``start`` collision-free?
 
-    Checked from the last motion back: a rest moved by a smoothing shortcut usually collides at its
-    end, the target-tree line in the slot, where there is least room.
+    The smoothers test many rests of one path, each moved a little by a shortcut; they share the
+    path's end, the target-tree line in the slot, where there is least room, and one that collides
+    mostly collides at the same tight motion as the one before. So the motion in ``pinch`` (a (1,)
+    int array: motions counted from the end, 0 for none) is tested first, then the others from the
+    last back, and ``pinch`` is set to the motion that collided. The answer does not depend on it.
     """
-    poses = replay(start, dirs, kap, step)
-    for i in range(len(dirs) - 1, -1, -1):
-        if not motion_free(model, poses[i, 0], poses[i, 1], poses[i, 2], kap[i], dirs[i] * step):
+    n = len(dirs)
+    poses = np.empty((n + 1, 3))
+    poses[0] = start
+    first = n - pinch[0] if 0 < pinch[0] <= n else -1
+    if first >= 0:
+        _replay_into(poses, dirs, kap, step, 0, first)
+        if not _free_at(model, poses, dirs, kap, step, first):
+            return False
+    _replay_into(poses, dirs, kap, step, max(first, 0), n)
+    for i in range(n - 1, -1, -1):
+        if i != first and not _free_at(model, poses, dirs, kap, step, i):
+            pinch[0] = n - i
             return False
     return True
+
+
+@njit(cache=True)
+def _free_at(
+    model: CollisionModel, poses: np.ndarray, dirs: np.ndarray, kap: np.ndarray, step: float, i: int
+) -> bool:
+    """Is motion i of a replayed rest free?"""
+    return motion_free(model, poses[i, 0], poses[i, 1], poses[i, 2], kap[i], dirs[i] * step)
 
 
 @njit(cache=True)
@@ -36,13 +61,19 @@ def replay(start: np.ndarray, dirs: np.ndarray, kap: np.ndarray, step: float) ->
     """Poses of the motions ``dirs``/``kap`` replayed from ``start``."""
     poses = np.empty((len(dirs) + 1, 3))
     poses[0] = start
-    x, y, yaw = start[0], start[1], start[2]
-    for i in range(len(dirs)):
+    _replay_into(poses, dirs, kap, step, 0, len(dirs))
+    return poses
+
+
+@njit(cache=True)
+def _replay_into(poses: np.ndarray, dirs: np.ndarray, kap: np.ndarray, step: float, a: int, b: int) -> None:
+    """Fill ``poses[a + 1 : b + 1]`` by replaying motions a..b-1 from ``poses[a]``."""
+    x, y, yaw = poses[a, 0], poses[a, 1], poses[a, 2]
+    for i in range(a, b):
         x, y, yaw = arc_step(x, y, yaw, kap[i], dirs[i] * step)
         poses[i + 1, 0] = x
         poses[i + 1, 1] = y
         poses[i + 1, 2] = yaw
-    return poses
 
 
 @njit(cache=True)

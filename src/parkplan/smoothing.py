@@ -71,6 +71,7 @@ def _smooth_kernel(
     stack[0, 0] = 0
     stack[0, 1] = n_smooth
     top = 1
+    pinch = np.zeros(1, dtype=np.int64)  # where the last moved rest collided (replay.rest_free)
     while top > 0:
         top -= 1
         i, j = stack[top, 0], stack[top, 1]
@@ -82,7 +83,7 @@ def _smooth_kernel(
             reached, p, d, k = pursue(model, mo, out_p[m], poses[j], n - 1, rels[j], goal, tol_xy, tol_yaw,
                                        reach_xy + reach_yaw * lever, reach_yaw)  # fmt: skip
             fewer = direction_changes(d) <= direction_changes(directions[i:j])
-            if reached and fewer and rest_free(model, p[-1], directions[j:], curvatures[j:], step):
+            if reached and fewer and rest_free(model, p[-1], directions[j:], curvatures[j:], step, pinch):
                 for q in range(d.shape[0]):
                     out_p[m + 1 + q] = p[q + 1]
                     out_d[m + q] = d[q]
