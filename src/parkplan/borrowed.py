@@ -17,19 +17,27 @@ never returned, stored or handed back to Python.
 from __future__ import annotations
 
 from numba import types
-from numba.extending import intrinsic
+from numba.extending import intrinsic, overload
 
 
-@intrinsic
-def borrowed(typingctx, tup):
+def borrowed(tup):
     """``tup`` (a tuple or named tuple) with each array member's reference count detached.
 
     Only for use inside a compiled kernel, on inputs that its caller holds for the whole call
-    (module docstring).
+    (module docstring). Run as plain Python (``NUMBA_DISABLE_JIT=1``) it returns ``tup``.
     """
-    if not isinstance(tup, types.BaseTuple):
-        return None
+    return tup
 
+
+@overload(borrowed)
+def _borrowed_compiled(tup):
+    if isinstance(tup, types.BaseTuple):
+        return lambda tup: _detached(tup)
+    return None
+
+
+@intrinsic
+def _detached(typingctx, tup):
     def codegen(context, builder, sig, args):
         return _detach(context, builder, tup, args[0])
 

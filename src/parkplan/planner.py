@@ -36,6 +36,7 @@ import time
 from dataclasses import dataclass, field, replace
 
 import numpy as np
+from numba import njit
 
 from parkplan.classify import SlotClass, classify
 from parkplan.collision import CollisionChecker
@@ -293,13 +294,14 @@ def _search(planner: ParkingPlanner, rng, stats: dict) -> PlanResult:
     scenario, s, model = planner.local, planner.settings, planner.checker.model
     target, pk, mo = planner.target, planner.packed, planner.motions
     v = scenario.vehicle
-    tree = Tree(scenario.start, s.max_steps + 1)
+    tree = Tree(scenario.start, min(s.batch_steps, s.max_steps) + 1)
     best = np.array([-1.0, -1.0, np.inf])
     ptr, steps = 0, 0
     ts = time.perf_counter()
     status, reason = None, ""
     while status is None:
         n = min(s.batch_steps, s.max_steps - steps)
+        tree.reserve(n)
         u = rng.random(n)
         samples = planner.region.draw(rng, (n, s.sample_tries), tree.nodes[: tree.count])
         tree.count, ptr, ran = grow(
@@ -358,14 +360,22 @@ def _join(poses, dirs, kap, target: TargetTree, line: int, node: int):
     Returns poses, directions, curvatures and the source of each motion.
     """
     ln = target.lines[line]
-    a = poses[-1]
-    t = ln.poses[node]
-    g = compose(a[0], a[1], a[2], *inverse(t[0], t[1], t[2]))
-    tail = np.array([compose(g[0], g[1], g[2], *p) for p in ln.poses[node + 1 :]]).reshape(-1, 3)
+    tail = _moved(poses[-1], ln.poses[node], np.ascontiguousarray(ln.poses[node + 1 :], dtype=float))
     all_dirs = np.concatenate((dirs, ln.directions[node:])).astype(np.int64)
     all_kap = np.concatenate((kap, ln.kappas[node:]))
     source = np.concatenate((np.full(len(dirs), SOURCE_RRT), np.full(len(ln.directions) - node, SOURCE_TREE)))
     return np.vstack((poses, tail)), all_dirs, all_kap, source
+
+
+@njit(cache=True)
+def _moved(a: np.ndarray, t: np.ndarray, poses: np.ndarray) -> np.ndarray:
+    """``poses`` moved rigidly so that pose ``t`` would land on ``a``: (a * t^-1) * p for each p."""
+    ix, iy, iyaw = inverse(t[0], t[1], t[2])
+    gx, gy, gyaw = compose(a[0], a[1], a[2], ix, iy, iyaw)
+    out = np.empty_like(poses)
+    for i in range(poses.shape[0]):
+        out[i, 0], out[i, 1], out[i, 2] = compose(gx, gy, gyaw, poses[i, 0], poses[i, 1], poses[i, 2])
+    return out
 
 
 @functools.cache

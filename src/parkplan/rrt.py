@@ -38,7 +38,7 @@ from parkplan.pursuit import Motions, best_candidate, resolve, within
 
 
 class Tree:
-    """Preallocated arrays of a growing RRT tree."""
+    """Arrays of a growing RRT tree, with room for ``capacity`` nodes; :meth:`reserve` makes more."""
 
     def __init__(self, root: np.ndarray, capacity: int) -> None:
         self.nodes = np.zeros((capacity, 3))
@@ -49,13 +49,40 @@ class Tree:
         self.nodes[0] = root
         self.count = 1
 
+    def reserve(self, extra: int) -> None:
+        """Room for ``extra`` more nodes (at least doubling when it grows, so copies stay cheap).
+
+        The growth kernel's per-call arrays are as long as the tree's, so an early stop after a
+        few hundred steps should not pay for a 50,000-node tree.
+        """
+        need = self.count + extra
+        size = len(self.parent)
+        if need <= size:
+            return
+        size = max(need, 2 * size)
+        for name in ("nodes", "parent", "direction", "k", "cost"):
+            old = getattr(self, name)
+            new = np.full((size, *old.shape[1:]), -1 if name == "parent" else 0, dtype=old.dtype)
+            new[: self.count] = old[: self.count]
+            setattr(self, name, new)
+
     def branch(self, leaf: int) -> np.ndarray:
         """Node indices from the root to ``leaf``."""
-        out = []
-        while leaf >= 0:
-            out.append(leaf)
-            leaf = int(self.parent[leaf])
-        return np.array(out[::-1], dtype=np.int64)
+        return _branch(self.parent, leaf)
+
+
+@njit(cache=True)
+def _branch(parent: np.ndarray, leaf: int) -> np.ndarray:
+    n = 0
+    i = leaf
+    while i >= 0:
+        n += 1
+        i = parent[i]
+    out = np.empty(n, dtype=np.int64)
+    for q in range(n - 1, -1, -1):
+        out[q] = leaf
+        leaf = parent[leaf]
+    return out
 
 
 @njit(cache=True)
@@ -74,10 +101,13 @@ def tail_free(
     start: int,
     stop: int,
 ) -> bool:
-    """Is the line remainder poses[start:stop], moved rigidly so its node T lands on A, free?"""
+    """Is the line remainder poses[start:stop], moved rigidly so its node T lands on A, free?
+
+    Checked from the last motion back: a moved line collides, if anywhere, mostly at its end in the slot.
+    """
     ix, iy, iyaw = inverse(tx, ty, tyaw)
     gx, gy, gyaw = compose(ax, ay, ayaw, ix, iy, iyaw)
-    for i in range(start, stop - 1):
+    for i in range(stop - 2, start - 1, -1):
         px, py, pyaw = compose(gx, gy, gyaw, line_poses[i, 0], line_poses[i, 1], line_poses[i, 2])
         if not motion_free(model, px, py, pyaw, line_kappas[i], line_dirs[i] * step):
             return False
