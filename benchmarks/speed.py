@@ -4,7 +4,8 @@ For each scenario and rule: ``--trials`` seeded plans on one prepared problem
 (:class:`parkplan.planner.ParkingPlanner`: the collision model and target tree are built once, as
 the imagination of the paper is, per parking problem), timing each ``plan(seed)`` call (search plus
 smoothing) in CPU time, and separately the one-off preparation. Prints medians and 95th percentiles
-in milliseconds. Run: ``python benchmarks/speed.py [--trials 200] [--methods model,rrt]``.
+in milliseconds. Run: ``python benchmarks/speed.py [--trials 200] [--methods model,rrt] [--stops early]
+[--scenarios parallel]``.
 """
 
 from __future__ import annotations
@@ -40,12 +41,14 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--trials", type=int, default=200)
     ap.add_argument("--methods", default="model")
+    ap.add_argument("--stops", default="paper,early", help="stopping rules, comma-separated")
+    ap.add_argument("--scenarios", default="perpendicular,parallel,echelon", help="built-in lots")
     args = ap.parse_args()
     print("| scenario | method | stop | success | median steps | median [ms] | p95 [ms] | prepare [ms] |")
     print("|---|---|---|---|---|---|---|---|")
     for method in args.methods.split(","):
-        for stop in ("paper", "early"):
-            for name in ("perpendicular", "parallel", "echelon"):
+        for stop in args.stops.split(","):
+            for name in args.scenarios.split(","):
                 m = measure(name, method, stop, args.trials)
                 cells = (name, method, stop, f"{m['success']}/{m['trials']}", f"{m['median_steps']:.0f}",
                          f"{m['median_ms']:.1f}", f"{m['p95_ms']:.1f}", f"{m['prepare_ms']:.0f}")  # fmt: skip
