@@ -73,6 +73,7 @@ class Tree:
 
 @njit(cache=True)
 def _branch(parent: np.ndarray, leaf: int) -> np.ndarray:
+    """Node indices from the root to ``leaf``, following ``parent`` (-1 at the root)."""
     n = 0
     i = leaf
     while i >= 0:
