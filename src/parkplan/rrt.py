@@ -102,6 +102,13 @@ def _insert(head: np.ndarray, nxt: np.ndarray, grid: np.ndarray, node: int, x: f
     c = _cell(grid, x, y)
     nxt[node] = head[c]
     head[c] = node
+    # The box of occupied cells (grid[5:9]: i min, i max, j min, j max) bounds the ring search.
+    i = c % int(grid[3])
+    j = c // int(grid[3])
+    grid[5] = min(grid[5], i)
+    grid[6] = max(grid[6], i)
+    grid[7] = min(grid[7], j)
+    grid[8] = max(grid[8], j)
 
 
 @njit(cache=True)
@@ -114,7 +121,7 @@ def _build_grid(nodes: np.ndarray, count: int, targets: np.ndarray, samples: np.
     cell = max(NN_CELL, math.sqrt((xmax - xmin + 1.0) * (ymax - ymin + 1.0) / 65536.0))
     nx = int((xmax - xmin) / cell) + 1
     ny = int((ymax - ymin) / cell) + 1
-    grid = np.array([xmin, ymin, cell, nx, ny])
+    grid = np.array([xmin, ymin, cell, nx, ny, nx, -1.0, ny, -1.0])
     head = np.full(nx * ny, -1, dtype=np.int64)
     nxt = np.full(nodes.shape[0], -1, dtype=np.int64)
     for i in range(count):
@@ -152,28 +159,38 @@ def nearest(
 
 @njit(cache=True)
 def _ring_search(nodes, head, nxt, grid, px, py, pyaw, count):
-    """Grid part of :func:`nearest`; returns (-1, inf) once it would cost more than a scan."""
+    """Grid part of :func:`nearest`; returns (-1, inf) once it would cost more than a scan.
+
+    Only the part of each ring inside the box of occupied cells is visited, and the rings start
+    at the box: a query far from the tree (a free-space sample at the other end of a long lot)
+    then looks at a few cells per ring instead of whole rings.
+    """
     best = np.inf
     bi = -1
     nx = int(grid[3])
-    ny = int(grid[4])
     cell = grid[2]
+    i0, i1, j0, j1 = int(grid[5]), int(grid[6]), int(grid[7]), int(grid[8])
     c = _cell(grid, px, py)
     ci = c % nx
     cj = c // nx
-    for r in range(max(nx, ny) + 1):
+    first = max(i0 - ci, ci - i1, j0 - cj, cj - j1, 0)
+    last = max(ci - i0, i1 - ci, cj - j0, j1 - cj)
+    visited = 0
+    for r in range(first, last + 1):
         if r > 0:
             gap = (r - 1) * cell
             if gap * gap > best:
                 break
-            if (2 * r + 1) ** 2 > 4 * count:
+            if visited > 4 * count:
                 return -1, np.inf
-        for j in range(max(cj - r, 0), min(cj + r, ny - 1) + 1):
+        for j in range(max(cj - r, j0), min(cj + r, j1) + 1):
             # Ring r: whole rows at its top and bottom, two cells in the rows between.
-            step = 1 if (j == cj - r or j == cj + r) else 2 * r
-            i = ci - r
-            while i <= ci + r:
-                if 0 <= i < nx:
+            edge = j == cj - r or j == cj + r
+            step = 1 if edge else 2 * r
+            i = max(ci - r, i0) if edge else ci - r
+            while i <= ci + r and i <= i1:
+                if i >= i0:
+                    visited += 1
                     n = head[j * nx + i]
                     while n >= 0:
                         d = pose_distance(nodes[n, 0], nodes[n, 1], nodes[n, 2], px, py, pyaw)
