@@ -98,8 +98,19 @@ def _cell(grid: np.ndarray, x: float, y: float) -> int:
 
 
 @njit(cache=True)
-def _insert(head: np.ndarray, nxt: np.ndarray, grid: np.ndarray, node: int, x: float, y: float) -> None:
+def _insert(head: np.ndarray, nxt: np.ndarray, grid: np.ndarray, nodes: np.ndarray, node: int) -> None:
+    """Put ``node`` into its cell's list, unless an earlier node has exactly its pose.
+
+    Such a copy (the same motion from the same node, drawn again) can never be the nearest, which
+    on a tie is the lowest index, so leaving it out changes no answer; a crowded tree has many
+    (basic RRT: 2,300 nodes in one cell, 6 distinct poses) and they would slow every query."""
+    x, y, yaw = nodes[node, 0], nodes[node, 1], nodes[node, 2]
     c = _cell(grid, x, y)
+    m = head[c]
+    while m >= 0:
+        if nodes[m, 0] == x and nodes[m, 1] == y and nodes[m, 2] == yaw:
+            return
+        m = nxt[m]
     nxt[node] = head[c]
     head[c] = node
     # The box of occupied cells (grid[5:9]: i min, i max, j min, j max) bounds the ring search.
@@ -125,7 +136,7 @@ def _build_grid(nodes: np.ndarray, count: int, targets: np.ndarray, samples: np.
     head = np.full(nx * ny, -1, dtype=np.int64)
     nxt = np.full(nodes.shape[0], -1, dtype=np.int64)
     for i in range(count):
-        _insert(head, nxt, grid, i, nodes[i, 0], nodes[i, 1])
+        _insert(head, nxt, grid, nodes, i)
     return head, nxt, grid
 
 
@@ -275,7 +286,7 @@ def grow(
         nodes[count, 0] = ax
         nodes[count, 1] = ay
         nodes[count, 2] = ayaw
-        _insert(head, nxt, grid, count, ax, ay)
+        _insert(head, nxt, grid, nodes, count)
         parent[count] = nn
         edge_dir[count] = dr
         edge_k[count] = k
