@@ -4,7 +4,9 @@ Three measurements, each printed as a table and drawn in ``docs/img/growth.png``
 
 1. Time per RRT step as basic RRT's tree grows (the goal tolerance is made unreachable so the
    search runs its whole budget): same seed, budgets of 2,000 ... 20,000 steps; the average time
-   per step of each budget (median of five runs).
+   per step of each budget (median of five runs). Separately, the nearest-neighbour query alone
+   against the tree size: prefixes of the 20,000-step tree, queried with the step's mix (half the
+   goal, half free-space samples of the region), so its share of a step can be read off.
 2. Model-based planning time against the number of obstacles in the lot: the built-in
    perpendicular lot plus N small posts (2 cm squares) in a 0.4 m strip along the far kerb of the
    aisle, N = 10, 100, 1000, so the problem stays the same and only the obstacle count grows.
@@ -12,6 +14,14 @@ Three measurements, each printed as a table and drawn in ``docs/img/growth.png``
    a perpendicular lot long enough to hold it, with the route guide of :mod:`parkplan.region`
    (the default; used where the route is longer than five car lengths, here at 30 and 100 m) and
    without it (``RegionSettings(route_guide=False)``: the paper's uniform sampling).
+
+   The lot is the same kind at every distance (:func:`at_distance`): the built-in perpendicular
+   lot's stalls, aisle and walls, with ``ceil((d + 6) / 2.6)`` taken stalls on each side of the
+   goal's, so the row runs 10-12 m past the start (the rounding to whole stalls) and as far past
+   the slot on the other side; the start is mid-aisle, heading for the slot. What changes with
+   ``d`` is only the length. Note that the target tree's drive-out lines reach about 7 m along
+   the aisle from the slot, so the RRT itself has about 3, 23 and 93 m to cover: at 10 m the start
+   is almost on the tree, which makes 10 m far cheaper per metre than the longer runs.
 
 CPU time (``time.process_time``) is reported, medians over seeds. Run:
 ``python benchmarks/growth.py [--seeds N] [--out docs/img/growth.png]``.
@@ -26,10 +36,13 @@ import time
 from pathlib import Path
 
 import numpy as np
+from numba import njit
 
+from parkplan.frames import poses_to
 from parkplan.lots import perpendicular_lot
 from parkplan.planner import ParkingPlanner, PlannerSettings
 from parkplan.region import RegionSettings
+from parkplan.rrt import _build_grid, nearest
 
 
 def _cpu(fn):
@@ -52,6 +65,39 @@ def per_step(seed: int = 1, repeats: int = 5) -> list[tuple[int, float]]:
         runs = [_cpu(lambda p=planner: p.plan(seed)) for _ in range(repeats)]
         t = float(np.median([x for x, _ in runs]))
         rows.append((runs[0][1].stats["tree_nodes"], 1e6 * t / budget))
+    return rows
+
+
+@njit
+def _queries(nodes, count, head, nxt, grid, q):
+    s = 0
+    for i in range(q.shape[0]):
+        s += nearest(nodes, count, head, nxt, grid, q[i, 0], q[i, 1], q[i, 2])
+    return s
+
+
+def nn_per_step(seed: int = 1, budget: int = 20_000, queries: int = 20_000) -> list[tuple[int, float]]:
+    """(tree nodes, microseconds per nearest-neighbour query) for prefixes of one basic RRT tree.
+
+    The queries are the step's mix: the goal with probability 0.5 (basic RRT's target bias),
+    otherwise a free-space sample of the region (its first try). Median of three runs."""
+    s = PlannerSettings(method="rrt", stop="paper", max_steps=budget, goal_tolerance_xy=1e-9,
+                        goal_tolerance_yaw=1e-12, time_limit_s=600)  # fmt: skip
+    planner = ParkingPlanner(perpendicular_lot(), s)
+    r = planner.plan(seed)
+    nodes = poses_to(planner.frame, r.search_tree.nodes)
+    rng = np.random.default_rng(0)
+    q = planner.region.draw(rng, (queries, 1))[:, 0]
+    goal = rng.random(queries) < s.target_bias
+    q[goal] = planner.packed.conn_poses[0]
+    rows = []
+    for n in (500, 1000, 2000, 5000, 10_000, len(nodes)):
+        if n > len(nodes):
+            continue
+        head, nxt, grid = _build_grid(nodes, n, planner.packed.conn_poses, q[:, None])
+        _queries(nodes, n, head, nxt, grid, q)
+        times = [_cpu(lambda: _queries(nodes, n, head, nxt, grid, q))[0] for _ in range(3)]  # noqa: B023
+        rows.append((n, 1e6 * float(np.median(times)) / queries))
     return rows
 
 
@@ -83,6 +129,8 @@ def model_times(
                                    region=region or RegionSettings())  # fmt: skip
         t_prep, planner = _cpu(lambda s=sc, st=settings: ParkingPlanner(s, st))
         planner.plan(0)
+        tree = np.vstack([line.poses[:, :2] for line in planner.target_world.lines])
+        gap = float(np.min(np.hypot(*(tree - sc.start[:2]).T)))  # start to the nearest target-tree pose
         times, steps, ok = [], [], 0
         for seed in range(seeds):
             t, r = _cpu(lambda p=planner, s=seed: p.plan(s))
@@ -91,7 +139,7 @@ def model_times(
             ok += r.success
         rows.append({"label": label, "prepare_s": t_prep, "median_s": float(np.median(times)),
                      "p95_s": float(np.percentile(times, 95)), "median_steps": float(np.median(steps)),
-                     "success": ok, "trials": seeds})  # fmt: skip
+                     "success": ok, "trials": seeds, "to_tree_m": gap})  # fmt: skip
     return rows
 
 
@@ -104,6 +152,10 @@ def main() -> None:
     print("basic RRT: tree nodes -> average us per step so far")
     for n, us in steps:
         print(f"  {n:7d} {us:8.1f}")
+    nn = nn_per_step()
+    print("basic RRT: tree nodes -> us per nearest-neighbour query (the step's query mix)")
+    for n, us in nn:
+        print(f"  {n:7d} {us:8.2f}")
     obst = model_times({n: with_posts(n) for n in (10, 100, 1000)}, args.seeds)
     print(
         "model-based (early stop) vs extra obstacles: n, prepare [s], median / p95 search+smooth [ms], steps"
@@ -117,22 +169,24 @@ def main() -> None:
     dist = model_times(lots, args.seeds)
     plain = model_times(lots, args.seeds, region=RegionSettings(route_guide=False))
     for rows, what in ((dist, "route guide"), (plain, "no route guide")):
-        print(f"model-based (early stop, {what}) vs distance: d [m], prepare [s], median / p95 [ms], steps")
+        print(f"model-based (early stop, {what}) vs distance: d [m], prepare [s], median / p95 [ms], steps,"
+              " start to the nearest target-tree pose [m]")  # fmt: skip
         for r in rows:
             print(
                 f"  {r['label']:5d} {r['prepare_s']:.3f} {1e3 * r['median_s']:.1f} / {1e3 * r['p95_s']:.1f}"
-                f"  {r['median_steps']:.0f}  ({r['success']}/{r['trials']})"
+                f"  {r['median_steps']:.0f}  ({r['success']}/{r['trials']})  {r['to_tree_m']:.1f}"
             )
     out = Path(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)
     out.with_suffix(".json").write_text(json.dumps(
-        {"per_step": steps, "obstacles": obst, "distance": dist, "distance_no_guide": plain}, indent=1
+        {"per_step": steps, "nn_per_query": nn, "obstacles": obst, "distance": dist,
+         "distance_no_guide": plain}, indent=1
     ))  # fmt: skip
-    _plot(steps, obst, dist, plain, out)
+    _plot(steps, nn, obst, dist, plain, out)
     print(f"wrote {out} and {out.with_suffix('.json')}")
 
 
-def _plot(steps, obst, dist, plain, out: Path) -> None:
+def _plot(steps, nn, obst, dist, plain, out: Path) -> None:
     import matplotlib
 
     matplotlib.use("Agg")
@@ -140,9 +194,11 @@ def _plot(steps, obst, dist, plain, out: Path) -> None:
 
     fig, axes = plt.subplots(1, 3, figsize=(14, 4.2), dpi=120)
     n, us = zip(*steps, strict=True)
-    axes[0].plot(n, us, "o-")
-    axes[0].set(xlabel="RRT tree nodes", ylabel="average CPU time per step so far [us]",
+    axes[0].plot(n, us, "o-", label="whole step (average so far)")
+    axes[0].plot(*zip(*nn, strict=True), "s--", label="nearest-neighbour query")
+    axes[0].set(xlabel="RRT tree nodes", ylabel="CPU time [us]",
                 title="basic RRT: time per step", ylim=(0, max(us) * 1.3))  # fmt: skip
+    axes[0].legend(fontsize=7)
     for ax, rows, xl, title in ((axes[1], obst, "obstacles in the lot", "vs obstacle count"),
                                 (axes[2], dist, "start to slot [m]", "vs start distance")):  # fmt: skip
         x = [r["label"] for r in rows]
