@@ -5,8 +5,9 @@ that holds the goal pose alone; the model-based planner gives it the imagined tr
 
 Each step: random choice (Algorithm 3) picks, with probability ``bias`` (the paper's 0.5), the next
 target-tree node in a fixed cyclic order, otherwise a uniformly random collision-free pose of the
-sampling region; the nearest tree node N under d = dx^2 + dy^2 + dyaw^2 is found by a linear scan;
-point pursuit (Algorithm 1) moves N one step towards the sample; the end pose A joins the tree.
+sampling region; the nearest tree node N under d = dx^2 + dy^2 + dyaw^2 is found (exactly, on a
+grid: :func:`nearest`); point pursuit (Algorithm 1) moves N one step towards the sample; the end
+pose A joins the tree.
 When every angle in the chosen direction collides, the node is remembered as blocked in that
 direction, so the next sample that picks it fails at once, as the full scan would.
 
@@ -150,9 +151,9 @@ def nearest(
     Exactly the linear scan's answer (the lowest index among equal distances). Small trees are
     scanned; larger ones are searched ring by ring in the grid around the query's cell, stopping
     once a ring's nearest possible point is farther (in x, y alone) than the best node so far, so
-    the time per query does not grow with the tree. A sparse tree in a large region would make
-    the rings visit many empty cells; once they would visit more than four cells per node, the
-    scan takes over.
+    the time per query does not grow with the tree. Rings are clipped to the box of occupied
+    cells. A sparse tree in a large region would still make the rings visit many empty cells;
+    once they have visited more than four cells per node, the scan takes over.
     """
     bi = -1
     if count > NN_LINEAR:
