@@ -5,8 +5,9 @@ that holds the goal pose alone; the model-based planner gives it the imagined tr
 
 Each step: random choice (Algorithm 3) picks, with probability ``bias`` (the paper's 0.5), the next
 target-tree node in a fixed cyclic order, otherwise a uniformly random collision-free pose of the
-sampling region; the nearest tree node N under d = dx^2 + dy^2 + dyaw^2 is found by a linear scan;
-point pursuit (Algorithm 1) moves N one step towards the sample; the end pose A joins the tree.
+sampling region; the nearest tree node N under d = dx^2 + dy^2 + dyaw^2 is found (exactly, on a
+grid: :func:`nearest`); point pursuit (Algorithm 1) moves N one step towards the sample; the end
+pose A joins the tree.
 When every angle in the chosen direction collides, the node is remembered as blocked in that
 direction, so the next sample that picks it fails at once, as the full scan would.
 
@@ -130,10 +131,28 @@ def _cell(grid: np.ndarray, x: float, y: float) -> int:
 
 
 @njit(cache=True)
-def _insert(head: np.ndarray, nxt: np.ndarray, grid: np.ndarray, node: int, x: float, y: float) -> None:
+def _insert(head: np.ndarray, nxt: np.ndarray, grid: np.ndarray, nodes: np.ndarray, node: int) -> None:
+    """Put ``node`` into its cell's list, unless an earlier node has exactly its pose.
+
+    Such a copy (the same motion from the same node, drawn again) can never be the nearest, which
+    on a tie is the lowest index, so leaving it out changes no answer; a crowded tree has many
+    (basic RRT: 2,300 nodes in one cell, 6 distinct poses) and they would slow every query."""
+    x, y, yaw = nodes[node, 0], nodes[node, 1], nodes[node, 2]
     c = _cell(grid, x, y)
+    m = head[c]
+    while m >= 0:
+        if nodes[m, 0] == x and nodes[m, 1] == y and nodes[m, 2] == yaw:
+            return
+        m = nxt[m]
     nxt[node] = head[c]
     head[c] = node
+    # The box of occupied cells (grid[5:9]: i min, i max, j min, j max) bounds the ring search.
+    i = c % int(grid[3])
+    j = c // int(grid[3])
+    grid[5] = min(grid[5], i)
+    grid[6] = max(grid[6], i)
+    grid[7] = min(grid[7], j)
+    grid[8] = max(grid[8], j)
 
 
 @njit(cache=True)
@@ -146,11 +165,11 @@ def _build_grid(nodes: np.ndarray, count: int, targets: np.ndarray, samples: np.
     cell = max(NN_CELL, math.sqrt((xmax - xmin + 1.0) * (ymax - ymin + 1.0) / 65536.0))
     nx = int((xmax - xmin) / cell) + 1
     ny = int((ymax - ymin) / cell) + 1
-    grid = np.array([xmin, ymin, cell, nx, ny])
+    grid = np.array([xmin, ymin, cell, nx, ny, nx, -1.0, ny, -1.0])
     head = np.full(nx * ny, -1, dtype=np.int64)
     nxt = np.full(nodes.shape[0], -1, dtype=np.int64)
     for i in range(count):
-        _insert(head, nxt, grid, i, nodes[i, 0], nodes[i, 1])
+        _insert(head, nxt, grid, nodes, i)
     return head, nxt, grid
 
 
@@ -164,9 +183,9 @@ def nearest(
     Exactly the linear scan's answer (the lowest index among equal distances). Small trees are
     scanned; larger ones are searched ring by ring in the grid around the query's cell, stopping
     once a ring's nearest possible point is farther (in x, y alone) than the best node so far, so
-    the time per query does not grow with the tree. A sparse tree in a large region would make
-    the rings visit many empty cells; once they would visit more than four cells per node, the
-    scan takes over.
+    the time per query does not grow with the tree. Rings are clipped to the box of occupied
+    cells. A sparse tree in a large region would still make the rings visit many empty cells;
+    once they have visited more than four cells per node, the scan takes over.
     """
     bi = -1
     if count > NN_LINEAR:
@@ -184,28 +203,38 @@ def nearest(
 
 @njit(cache=True)
 def _ring_search(nodes, head, nxt, grid, px, py, pyaw, count):
-    """Grid part of :func:`nearest`; returns (-1, inf) once it would cost more than a scan."""
+    """Grid part of :func:`nearest`; returns (-1, inf) once it would cost more than a scan.
+
+    Only the part of each ring inside the box of occupied cells is visited, and the rings start
+    at the box: a query far from the tree (a free-space sample at the other end of a long lot)
+    then looks at a few cells per ring instead of whole rings.
+    """
     best = np.inf
     bi = -1
     nx = int(grid[3])
-    ny = int(grid[4])
     cell = grid[2]
+    i0, i1, j0, j1 = int(grid[5]), int(grid[6]), int(grid[7]), int(grid[8])
     c = _cell(grid, px, py)
     ci = c % nx
     cj = c // nx
-    for r in range(max(nx, ny) + 1):
+    first = max(i0 - ci, ci - i1, j0 - cj, cj - j1, 0)
+    last = max(ci - i0, i1 - ci, cj - j0, j1 - cj)
+    visited = 0
+    for r in range(first, last + 1):
         if r > 0:
             gap = (r - 1) * cell
             if gap * gap > best:
                 break
-            if (2 * r + 1) ** 2 > 4 * count:
+            if visited > 4 * count:
                 return -1, np.inf
-        for j in range(max(cj - r, 0), min(cj + r, ny - 1) + 1):
+        for j in range(max(cj - r, j0), min(cj + r, j1) + 1):
             # Ring r: whole rows at its top and bottom, two cells in the rows between.
-            step = 1 if (j == cj - r or j == cj + r) else 2 * r
-            i = ci - r
-            while i <= ci + r:
-                if 0 <= i < nx:
+            edge = j == cj - r or j == cj + r
+            step = 1 if edge else 2 * r
+            i = max(ci - r, i0) if edge else ci - r
+            while i <= ci + r and i <= i1:
+                if i >= i0:
+                    visited += 1
                     n = head[j * nx + i]
                     while n >= 0:
                         d = pose_distance(nodes[n, 0], nodes[n, 1], nodes[n, 2], px, py, pyaw)
@@ -291,7 +320,7 @@ def grow(
         nodes[count, 0] = ax
         nodes[count, 1] = ay
         nodes[count, 2] = ayaw
-        _insert(head, nxt, grid, count, ax, ay)
+        _insert(head, nxt, grid, nodes, count)
         parent[count] = nn
         edge_dir[count] = dr
         edge_k[count] = k
