@@ -8,7 +8,14 @@ import numpy as np
 import pytest
 import shapely
 
-from parkplan.collision import CollisionChecker, build_model
+from parkplan.collision import (
+    CollisionChecker,
+    build_model,
+    motion_free,
+    motion_free_from,
+    motion_samples,
+    rect_collides,
+)
 from parkplan.vehicle import Vehicle, arc_step
 
 
@@ -281,6 +288,25 @@ def test_motion_free_is_conservative_and_tight(seed: int) -> None:
             assert gap <= slack
         outcomes.add((touched, free))
     assert {(True, False), (False, True)} <= outcomes
+
+
+@pytest.mark.parametrize("seed", range(10))
+def test_motion_free_from_agrees_with_motion_free(seed: int) -> None:
+    """The search's variant (start known free, one grown rectangle for the samples) gives the same
+    answer, whether or not the start's growth is known."""
+    rng = np.random.default_rng(100 + seed)
+    outcomes = set()
+    for _ in range(60):
+        vehicle, _, checker, pose, steer, direction, length = _random_motion_case(rng)
+        m = checker.model
+        kappa, s = math.tan(steer) / vehicle.wheelbase, direction * length
+        grow = motion_samples(m, kappa, s)[2]
+        known = grow if not rect_collides(m, *pose, grow) else -1.0
+        want = motion_free(m, *pose, kappa, s)
+        assert motion_free_from(m, *pose, kappa, s, -1.0) == want
+        assert motion_free_from(m, *pose, kappa, s, known) == want
+        outcomes.add(want)
+    assert outcomes == {True, False}
 
 
 @pytest.mark.parametrize("seed", range(4))

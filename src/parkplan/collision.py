@@ -530,6 +530,48 @@ def _sweep_quick_free(
 
 
 @njit(cache=True)
+def motion_samples(model: CollisionModel, kappa: float, s: float):
+    """How :func:`motion_free` tests the arc (kappa, s): the body travel, the number of samples
+    and the growth of each sample's rectangle (margin plus half the travel between samples)."""
+    travel = body_travel(model, kappa, s)
+    n = max(1, int(math.ceil(travel / model.resolution - 1e-12)))
+    return travel, n, model.body[3] + 0.5 * travel / n
+
+
+@njit(cache=True)
+def motion_free_from(
+    model: CollisionModel, x: float, y: float, yaw: float, kappa: float, s: float, start_grow: float
+) -> bool:
+    """:func:`motion_free` (the same answer) for a search that has tested the start pose before.
+
+    ``start_grow`` is the growth with which the start's rectangle is known free (-1: unknown); the
+    start is tested again only if this motion grows more. Where the end is free, one rectangle
+    test at the start usually replaces the samples: a sample's rectangle grown by ``grow`` is its
+    margin-grown body (whose points move at most ``travel``, :func:`body_travel`) plus a square of
+    half-side ``grow - margin``, turned; so the start's rectangle grown by ``margin + travel +
+    sqrt(2) (grow - margin)`` holds every sample's.
+    """
+    travel, n, grow = motion_samples(model, kappa, s)
+    if _sweep_quick_free(model, x, y, yaw, grow, travel):
+        return True
+    ex, ey, eyaw = arc_step(x, y, yaw, kappa, s)
+    if rect_collides(model, ex, ey, eyaw, grow):
+        return False
+    margin = model.body[3]
+    if not rect_collides(model, x, y, yaw, margin + travel + math.sqrt(2.0) * (grow - margin)):
+        return True
+    if grow > start_grow and rect_collides(model, x, y, yaw, grow):
+        return False
+    ds = s / n
+    px, py, pyaw = x, y, yaw
+    for _ in range(n - 1):
+        px, py, pyaw = arc_step(px, py, pyaw, kappa, ds)
+        if rect_collides(model, px, py, pyaw, grow):
+            return False
+    return True
+
+
+@njit(cache=True)
 def motion_free(
     model: CollisionModel, x: float, y: float, yaw: float, kappa: float, s: float, start_free: bool = False
 ) -> bool:
@@ -538,9 +580,7 @@ def motion_free(
     ``start_free`` says the start's grown rectangle is already known free: in a run of equal
     motions each one's start is the previous one's end, tested with the same growth.
     """
-    travel = body_travel(model, kappa, s)
-    n = max(1, int(math.ceil(travel / model.resolution - 1e-12)))
-    grow = model.body[3] + 0.5 * travel / n
+    travel, n, grow = motion_samples(model, kappa, s)
     if _sweep_quick_free(model, x, y, yaw, grow, travel):
         return True
     # The end is likeliest to collide: test it first, then the start and the samples between.

@@ -85,10 +85,16 @@ from dataclasses import dataclass, field, replace
 from typing import NamedTuple
 
 import numpy as np
-from numba import njit, types
-from numba.typed import Dict
+from numba import njit
 
-from parkplan.collision import CollisionChecker, CollisionModel, motion_free, pose_free
+from parkplan.collision import (
+    CollisionChecker,
+    CollisionModel,
+    motion_free,
+    motion_free_from,
+    motion_samples,
+    pose_free,
+)
 from parkplan.poses import compose, inverse
 from parkplan.vehicle import Vehicle, arc_step
 
@@ -358,8 +364,9 @@ def shortest_transition(
 
 def _drive(start: np.ndarray, segments: list[tuple[float, int, int]], step: float):
     """Drive-out poses and motions for segments (kappa, direction, motions)."""
-    kappas = np.concatenate([np.full(n, float(k)) for k, _, n in segments] + [np.zeros(0)])
-    dirs = np.concatenate([np.full(n, d, dtype=np.int64) for _, d, n in segments] + [np.zeros(0, np.int64)])
+    counts = np.array([n for _, _, n in segments], dtype=np.int64)  # a search's head has many short runs
+    kappas = np.repeat(np.array([float(k) for k, _, _ in segments]), counts)
+    dirs = np.repeat(np.array([d for _, d, _ in segments], dtype=np.int64), counts)
     return _drive_poses(np.asarray(start, dtype=float), kappas, dirs, step), dirs, kappas
 
 
@@ -712,7 +719,17 @@ def _exit_free(model: CollisionModel, x: float, y: float, yaw: float, kappas: np
     return False
 
 
-_KEY = types.UniTuple(types.int64, 3)
+@njit(cache=True)
+def _cell_slot(keys: np.ndarray, value: np.ndarray, kx: int, ky: int, kyaw: int) -> int:
+    """Slot of grid cell (kx, ky, kyaw) in an open-addressing table (linear probing; ``value`` -1:
+    empty): where the cell is, or the empty slot where it goes. Several times faster than a typed
+    Dict with tuple keys, which cost the search a fifth of its time."""
+    mask = keys.shape[0] - 1
+    h = (kx * 0x9E3779B97F4A7C15) ^ (ky * 0xC2B2AE3D27D4EB4F) ^ (kyaw * 0x165667B19E3779F9)
+    j = (h ^ (h >> 29)) & mask
+    while value[j] >= 0 and not (keys[j, 0] == kx and keys[j, 1] == ky and keys[j, 2] == kyaw):
+        j = (j + 1) & mask
+    return j
 
 
 @njit(cache=True)
@@ -726,6 +743,8 @@ def _escape_search(model, goal, off, kappas, step, cell, yaw_cell, lateral, sign
     (sideways towards ``sign`` when ``lateral``, else along the axis) and a fixed-angle run of
     ``max_arc`` motions in ``exit_dir`` is free from it, and its heading is within ``yaw_tol`` of
     ``want_yaw`` (any heading for ``yaw_tol`` >= pi); escapes are recorded, not expanded.
+    Each node keeps the growth its rectangle was proved free with, so a motion from it need not
+    test its start again (:func:`~parkplan.collision.motion_free_from`).
     Returns the node poses, parents, curvatures, directions, and the escape nodes found.
     """
     poses = np.empty((max_nodes, 3))
@@ -733,12 +752,18 @@ def _escape_search(model, goal, off, kappas, step, cell, yaw_cell, lateral, sign
     kap = np.zeros(max_nodes)
     dirs = np.zeros(max_nodes, dtype=np.int64)
     cost = np.zeros(max_nodes, dtype=np.int64)
+    grown = np.empty(max_nodes)
     queue = np.empty(2 * max_nodes + 2, dtype=np.int64)
     front = max_nodes + 1
     back = front + 1
     queue[front] = 0
-    best = Dict.empty(key_type=_KEY, value_type=types.int64)
+    size = 1
+    while size < 2 * max_nodes + 2:  # at most max_nodes cells: the table stays under half full
+        size *= 2
+    keys = np.empty((size, 3), dtype=np.int64)
+    best = np.full(size, -1, dtype=np.int64)  # fewest cusps of each cell's pose, -1: no pose yet
     poses[0, 0], poses[0, 1], poses[0, 2] = goal[0], goal[1], goal[2]
+    grown[0] = -1.0  # the parked pose was tested with the margin alone: test it again
     c, s = math.cos(goal[2]), math.sin(goal[2])
     gcx, gcy = goal[0] + off * c, goal[1] + off * s
     found = np.empty(max_found, dtype=np.int64)
@@ -752,14 +777,17 @@ def _escape_search(model, goal, off, kappas, step, cell, yaw_cell, lateral, sign
             k = kappas[a % kappas.shape[0]]
             c_new = cost[i] + (1 if i > 0 and dirs[i] != d else 0)
             nx, ny, nyaw = arc_step(x, y, yaw, k, d * step)
-            key = (int(round(nx / cell)), int(round(ny / cell)), int(round(nyaw / yaw_cell)))
-            if key in best and best[key] <= c_new:
+            kx, ky, kyaw = int(round(nx / cell)), int(round(ny / cell)), int(round(nyaw / yaw_cell))
+            j = _cell_slot(keys, best, kx, ky, kyaw)
+            if 0 <= best[j] <= c_new:
                 continue
-            if not motion_free(model, x, y, yaw, k, d * step):
+            if not motion_free_from(model, x, y, yaw, k, d * step, grown[i]):
                 continue
-            best[key] = c_new
+            keys[j, 0], keys[j, 1], keys[j, 2] = kx, ky, kyaw
+            best[j] = c_new
             poses[n, 0], poses[n, 1], poses[n, 2] = nx, ny, nyaw
             parent[n], kap[n], dirs[n], cost[n] = i, k, d, c_new
+            grown[n] = motion_samples(model, k, d * step)[2]
             dx = nx + off * math.cos(nyaw) - gcx
             dy = ny + off * math.sin(nyaw) - gcy
             moved = -s * dx + c * dy if lateral else c * dx + s * dy
