@@ -11,7 +11,7 @@ from parkplan.collision import CollisionChecker
 from parkplan.lots import echelon_lot, parallel_lot, perpendicular_lot
 from parkplan.planner import ParkingPlanner, PlannerSettings
 from parkplan.poses import compose
-from parkplan.target_tree import TargetTree, TreeSettings, build_tree, free_run, point_tree
+from parkplan.target_tree import TargetTree, TreeSettings, _run_free, build_tree, free_run, point_tree
 from parkplan.vehicle import arc_step
 
 LOTS = {"perpendicular": perpendicular_lot, "parallel": parallel_lot, "echelon": echelon_lot}
@@ -268,3 +268,21 @@ def test_perpendicular_samples_lines_along_the_aisle() -> None:
         n_arc = len(line.poses) - 1 - line.straight_steps
         assert n_arc * scenario.vehicle.step < tree.settings.line_length
         assert abs(line.kappas[0]) * n_arc * scenario.vehicle.step >= math.pi / 2
+
+
+def test_run_free_agrees_with_free_run() -> None:
+    """The escape test's reordered run check gives free_run's answer, blocked and free runs alike."""
+    sc = perpendicular_lot(aisle_width=5.5)
+    model = CollisionChecker(sc.obstacles, sc.vehicle).model
+    rng = np.random.default_rng(3)
+    outcomes = set()
+    for _ in range(200):
+        x, y = rng.uniform(-8.0, 8.0), rng.uniform(-1.0, 6.0)
+        yaw = rng.uniform(-math.pi, math.pi)
+        kappa = rng.uniform(-1.0, 1.0) * sc.vehicle.max_curvature
+        s = float(rng.choice([-1.0, 1.0])) * sc.vehicle.step
+        n = int(rng.integers(1, 120))
+        want = free_run(model, x, y, yaw, kappa, s, n) == n
+        assert _run_free(model, x, y, yaw, kappa, s, np.empty((n, 3))) == want
+        outcomes.add(want)
+    assert outcomes == {True, False}

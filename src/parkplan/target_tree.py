@@ -713,10 +713,37 @@ def point_tree(goal: np.ndarray) -> TargetTree:
 @njit(cache=True)
 def _exit_free(model: CollisionModel, x: float, y: float, yaw: float, kappas: np.ndarray, s: float, n: int):
     """Is some fixed-angle run of ``n`` motions (curvature from ``kappas``) from this pose free?"""
+    starts = np.empty((n, 3))
     for k in kappas:  # noqa: SIM110 (numba compiles loops, not generators)
-        if _run_at_least(model, x, y, yaw, k, s, n) == n:
+        if _run_free(model, x, y, yaw, k, s, starts):
             return True
     return False
+
+
+#: Every this many motions of a run are tested first by :func:`_run_free`.
+RUN_STRIDE = 8
+
+
+@njit(cache=True)
+def _run_free(model, x, y, yaw, kappa, s, starts: np.ndarray) -> bool:
+    """Are all ``len(starts)`` motions (kappa, s) from this pose free? (``starts``: scratch space.)
+
+    The same answer as ``free_run(...) == len(starts)``, in another order: every ``RUN_STRIDE``-th
+    motion from the last back first, so a blocked run (most runs of a search's candidate escapes
+    are) usually fails after a few tests wherever it is blocked; then the others in order.
+    """
+    n = starts.shape[0]
+    for i in range(n):
+        starts[i, 0], starts[i, 1], starts[i, 2] = x, y, yaw
+        x, y, yaw = arc_step(x, y, yaw, kappa, s)
+    for i in range(n - 1, -1, -RUN_STRIDE):
+        if not motion_free(model, starts[i, 0], starts[i, 1], starts[i, 2], kappa, s):
+            return False
+    for i in range(n):  # a motion's start is the last one's end, tested free with the same growth
+        if (n - 1 - i) % RUN_STRIDE != 0 and not motion_free(
+                model, starts[i, 0], starts[i, 1], starts[i, 2], kappa, s, i > 0):  # fmt: skip
+            return False
+    return True
 
 
 @njit(cache=True)
