@@ -760,6 +760,19 @@ def _cell_slot(keys: np.ndarray, value: np.ndarray, kx: int, ky: int, kyaw: int)
 
 
 @njit(cache=True)
+def _doubled(keys: np.ndarray, value: np.ndarray):
+    """The table of :func:`_cell_slot` with twice the slots, every cell moved over."""
+    new_keys = np.empty((2 * keys.shape[0], 3), dtype=np.int64)
+    new_value = np.full(2 * keys.shape[0], -1, dtype=np.int64)
+    for j in range(keys.shape[0]):
+        if value[j] >= 0:
+            t = _cell_slot(new_keys, new_value, keys[j, 0], keys[j, 1], keys[j, 2])
+            new_keys[t] = keys[j]
+            new_value[t] = value[j]
+    return new_keys, new_value
+
+
+@njit(cache=True)
 def _escape_search(model, goal, off, kappas, step, cell, yaw_cell, lateral, sign, need, exit_dir,
                    test_kappas, max_arc, max_nodes, max_found, want_yaw, yaw_tol):  # fmt: skip
     """Fewest-cusp search over single motions out of a slot (see :func:`search_tree`).
@@ -784,11 +797,8 @@ def _escape_search(model, goal, off, kappas, step, cell, yaw_cell, lateral, sign
     front = max_nodes + 1
     back = front + 1
     queue[front] = 0
-    size = 1
-    while size < 2 * max_nodes + 2:  # at most max_nodes cells: the table stays under half full
-        size *= 2
-    keys = np.empty((size, 3), dtype=np.int64)
-    best = np.full(size, -1, dtype=np.int64)  # fewest cusps of each cell's pose, -1: no pose yet
+    keys = np.empty((1024, 3), dtype=np.int64)  # grown as needed: most searches are small
+    best = np.full(1024, -1, dtype=np.int64)  # fewest cusps of each cell's pose, -1: no pose yet
     poses[0, 0], poses[0, 1], poses[0, 2] = goal[0], goal[1], goal[2]
     grown[0] = -1.0  # the parked pose was tested with the margin alone: test it again
     c, s = math.cos(goal[2]), math.sin(goal[2])
@@ -812,6 +822,8 @@ def _escape_search(model, goal, off, kappas, step, cell, yaw_cell, lateral, sign
                 continue
             keys[j, 0], keys[j, 1], keys[j, 2] = kx, ky, kyaw
             best[j] = c_new
+            if 2 * (n + 1) > best.shape[0]:  # at most n + 1 cells: keep the table under half full
+                keys, best = _doubled(keys, best)
             poses[n, 0], poses[n, 1], poses[n, 2] = nx, ny, nyaw
             parent[n], kap[n], dirs[n], cost[n] = i, k, d, c_new
             grown[n] = motion_samples(model, k, d * step)[2]
