@@ -43,7 +43,7 @@ they work for any goal a user describes:
   52 more: 99 lines, 1,980 nodes; 20 of 20 seeds plan (median 0.24 s CPU, 75 m, 6 cusps) against
   3 of 5 (2.7 s, 50 m, 37 cusps). Where no turn is free (``lots.echelon_lot`` with a 3.5 m
   aisle, whose tree also comes from the search) the second search adds nothing and costs its
-  ``search_max_nodes`` (about 2 s); the paper's trees (no fallback) never run it.
+  ``search_max_nodes`` (about 1 s); the paper's trees (no fallback) never run it.
 
 Choices where the paper is silent (all in :class:`TreeSettings`): each line's fixed-angle part is
 ``line_length`` (10 m) long with its 20 nodes evenly along it (0.5 m apart), so the outer nodes lie
