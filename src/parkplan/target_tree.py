@@ -49,7 +49,7 @@ they work for any goal a user describes:
   52 more: 99 lines, 1,980 nodes; 20 of 20 seeds plan (median 0.24 s CPU, 75 m, 6 cusps) against
   3 of 5 (2.7 s, 50 m, 37 cusps). Where no turn is free (``lots.echelon_lot`` with a 3.5 m
   aisle, whose tree also comes from the search) the second search adds nothing and costs its
-  ``search_max_nodes`` (about 2 s); the paper's trees (no fallback) never run it.
+  ``search_max_nodes`` (about 1 s); the paper's trees (no fallback) never run it.
 
 Choices where the paper is silent (all in :class:`TreeSettings`): each line's fixed-angle part is
 ``line_length`` (10 m) long with its 20 nodes evenly along it (0.5 m apart), so the outer nodes lie
@@ -91,10 +91,16 @@ from dataclasses import dataclass, field, replace
 from typing import NamedTuple
 
 import numpy as np
-from numba import njit, types
-from numba.typed import Dict
+from numba import njit
 
-from parkplan.collision import CollisionChecker, CollisionModel, motion_free, pose_free
+from parkplan.collision import (
+    CollisionChecker,
+    CollisionModel,
+    motion_free,
+    motion_free_from,
+    motion_samples,
+    pose_free,
+)
 from parkplan.poses import compose, inverse
 from parkplan.vehicle import Vehicle, arc_step
 
@@ -383,8 +389,9 @@ def shortest_transition(
 
 def _drive(start: np.ndarray, segments: list[tuple[float, int, int]], step: float):
     """Drive-out poses and motions for segments (kappa, direction, motions)."""
-    kappas = np.concatenate([np.full(n, float(k)) for k, _, n in segments] + [np.zeros(0)])
-    dirs = np.concatenate([np.full(n, d, dtype=np.int64) for _, d, n in segments] + [np.zeros(0, np.int64)])
+    counts = np.array([n for _, _, n in segments], dtype=np.int64)  # a search's head has many short runs
+    kappas = np.repeat(np.array([float(k) for k, _, _ in segments]), counts)
+    dirs = np.repeat(np.array([d for _, d, _ in segments], dtype=np.int64), counts)
     return _drive_poses(np.asarray(start, dtype=float), kappas, dirs, step), dirs, kappas
 
 
@@ -808,13 +815,63 @@ def point_tree(goal: np.ndarray) -> TargetTree:
 @njit(cache=True)
 def _exit_free(model: CollisionModel, x: float, y: float, yaw: float, kappas: np.ndarray, s: float, n: int):
     """Is some fixed-angle run of ``n`` motions (curvature from ``kappas``) from this pose free?"""
+    starts = np.empty((n, 3))
     for k in kappas:  # noqa: SIM110 (numba compiles loops, not generators)
-        if _run_at_least(model, x, y, yaw, k, s, n) == n:
+        if _run_free(model, x, y, yaw, k, s, starts):
             return True
     return False
 
 
-_KEY = types.UniTuple(types.int64, 3)
+#: Every this many motions of a run are tested first by :func:`_run_free`.
+RUN_STRIDE = 8
+
+
+@njit(cache=True)
+def _run_free(model, x, y, yaw, kappa, s, starts: np.ndarray) -> bool:
+    """Are all ``len(starts)`` motions (kappa, s) from this pose free? (``starts``: scratch space.)
+
+    The same answer as ``free_run(...) == len(starts)``, in another order: every ``RUN_STRIDE``-th
+    motion from the last back first, so a blocked run (most runs of a search's candidate escapes
+    are) usually fails after a few tests wherever it is blocked; then the others in order.
+    """
+    n = starts.shape[0]
+    for i in range(n):
+        starts[i, 0], starts[i, 1], starts[i, 2] = x, y, yaw
+        x, y, yaw = arc_step(x, y, yaw, kappa, s)
+    for i in range(n - 1, -1, -RUN_STRIDE):
+        if not motion_free(model, starts[i, 0], starts[i, 1], starts[i, 2], kappa, s):
+            return False
+    for i in range(n):  # a motion's start is the last one's end, tested free with the same growth
+        if (n - 1 - i) % RUN_STRIDE != 0 and not motion_free(
+                model, starts[i, 0], starts[i, 1], starts[i, 2], kappa, s, i > 0):  # fmt: skip
+            return False
+    return True
+
+
+@njit(cache=True)
+def _cell_slot(keys: np.ndarray, value: np.ndarray, kx: int, ky: int, kyaw: int) -> int:
+    """Slot of grid cell (kx, ky, kyaw) in an open-addressing table (linear probing; ``value`` -1:
+    empty): where the cell is, or the empty slot where it goes. Several times faster than a typed
+    Dict with tuple keys, which cost the search a fifth of its time."""
+    mask = keys.shape[0] - 1
+    h = (kx * 0x9E3779B97F4A7C15) ^ (ky * 0xC2B2AE3D27D4EB4F) ^ (kyaw * 0x165667B19E3779F9)
+    j = (h ^ (h >> 29)) & mask
+    while value[j] >= 0 and not (keys[j, 0] == kx and keys[j, 1] == ky and keys[j, 2] == kyaw):
+        j = (j + 1) & mask
+    return j
+
+
+@njit(cache=True)
+def _doubled(keys: np.ndarray, value: np.ndarray):
+    """The table of :func:`_cell_slot` with twice the slots, every cell moved over."""
+    new_keys = np.empty((2 * keys.shape[0], 3), dtype=np.int64)
+    new_value = np.full(2 * keys.shape[0], -1, dtype=np.int64)
+    for j in range(keys.shape[0]):
+        if value[j] >= 0:
+            t = _cell_slot(new_keys, new_value, keys[j, 0], keys[j, 1], keys[j, 2])
+            new_keys[t] = keys[j]
+            new_value[t] = value[j]
+    return new_keys, new_value
 
 
 @njit(cache=True)
@@ -828,6 +885,8 @@ def _escape_search(model, goal, off, kappas, step, cell, yaw_cell, lateral, sign
     (sideways towards ``sign`` when ``lateral``, else along the axis) and a fixed-angle run of
     ``max_arc`` motions in ``exit_dir`` is free from it, and its heading is within ``yaw_tol`` of
     ``want_yaw`` (any heading for ``yaw_tol`` >= pi); escapes are recorded, not expanded.
+    Each node keeps the growth its rectangle was proved free with, so a motion from it need not
+    test its start again (:func:`~parkplan.collision.motion_free_from`).
     Returns the node poses, parents, curvatures, directions, and the escape nodes found.
     """
     poses = np.empty((max_nodes, 3))
@@ -835,12 +894,15 @@ def _escape_search(model, goal, off, kappas, step, cell, yaw_cell, lateral, sign
     kap = np.zeros(max_nodes)
     dirs = np.zeros(max_nodes, dtype=np.int64)
     cost = np.zeros(max_nodes, dtype=np.int64)
+    grown = np.empty(max_nodes)
     queue = np.empty(2 * max_nodes + 2, dtype=np.int64)
     front = max_nodes + 1
     back = front + 1
     queue[front] = 0
-    best = Dict.empty(key_type=_KEY, value_type=types.int64)
+    keys = np.empty((1024, 3), dtype=np.int64)  # grown as needed: most searches are small
+    best = np.full(1024, -1, dtype=np.int64)  # fewest cusps of each cell's pose, -1: no pose yet
     poses[0, 0], poses[0, 1], poses[0, 2] = goal[0], goal[1], goal[2]
+    grown[0] = -1.0  # the parked pose was tested with the margin alone: test it again
     c, s = math.cos(goal[2]), math.sin(goal[2])
     gcx, gcy = goal[0] + off * c, goal[1] + off * s
     found = np.empty(max_found, dtype=np.int64)
@@ -854,14 +916,19 @@ def _escape_search(model, goal, off, kappas, step, cell, yaw_cell, lateral, sign
             k = kappas[a % kappas.shape[0]]
             c_new = cost[i] + (1 if i > 0 and dirs[i] != d else 0)
             nx, ny, nyaw = arc_step(x, y, yaw, k, d * step)
-            key = (int(round(nx / cell)), int(round(ny / cell)), int(round(nyaw / yaw_cell)))
-            if key in best and best[key] <= c_new:
+            kx, ky, kyaw = int(round(nx / cell)), int(round(ny / cell)), int(round(nyaw / yaw_cell))
+            j = _cell_slot(keys, best, kx, ky, kyaw)
+            if 0 <= best[j] <= c_new:
                 continue
-            if not motion_free(model, x, y, yaw, k, d * step):
+            if not motion_free_from(model, x, y, yaw, k, d * step, grown[i]):
                 continue
-            best[key] = c_new
+            keys[j, 0], keys[j, 1], keys[j, 2] = kx, ky, kyaw
+            best[j] = c_new
+            if 2 * (n + 1) > best.shape[0]:  # at most n + 1 cells: keep the table under half full
+                keys, best = _doubled(keys, best)
             poses[n, 0], poses[n, 1], poses[n, 2] = nx, ny, nyaw
             parent[n], kap[n], dirs[n], cost[n] = i, k, d, c_new
+            grown[n] = motion_samples(model, k, d * step)[2]
             dx = nx + off * math.cos(nyaw) - gcx
             dy = ny + off * math.sin(nyaw) - gcy
             moved = -s * dx + c * dy if lateral else c * dx + s * dy
