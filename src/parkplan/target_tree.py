@@ -93,6 +93,7 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
+from parkplan.borrowed import borrowed
 from parkplan.collision import (
     CollisionChecker,
     CollisionModel,
@@ -318,6 +319,7 @@ def free_run(
     model: CollisionModel, x: float, y: float, yaw: float, kappa: float, s: float, n_max: int
 ) -> int:
     """How many consecutive motions (kappa, s) from this pose are collision-free (at most n_max)."""
+    model = borrowed(model)  # read-only: no reference counting below (borrowed.py)
     for i in range(n_max):
         if not motion_free(model, x, y, yaw, kappa, s, i > 0):  # its start was the last one's end
             return i
@@ -360,6 +362,7 @@ def shortest_transition(
 
     Returns (m, run length), or (-1, best) if no run reaches ``per`` motions.
     """
+    model = borrowed(model)  # read-only: no reference counting below (borrowed.py)
     best = 0
     first_m = np.empty(n_trans + 1, dtype=np.int64)  # improvements: at m, the best became first_best
     first_best = np.empty(n_trans + 1, dtype=np.int64)
@@ -903,6 +906,7 @@ def _escape_search(model, goal, off, kappas, step, cell, yaw_cell, lateral, sign
     best = np.full(1024, -1, dtype=np.int64)  # fewest cusps of each cell's pose, -1: no pose yet
     poses[0, 0], poses[0, 1], poses[0, 2] = goal[0], goal[1], goal[2]
     grown[0] = -1.0  # the parked pose was tested with the margin alone: test it again
+    model = borrowed(model)  # read-only: no reference counting below (borrowed.py)
     c, s = math.cos(goal[2]), math.sin(goal[2])
     gcx, gcy = goal[0] + off * c, goal[1] + off * s
     found = np.empty(max_found, dtype=np.int64)
