@@ -329,10 +329,12 @@ def free_run(
 
 @njit(cache=True)
 def _run_at_least(model, x, y, yaw, kappa, s, need: int) -> int:
-    """free_run up to ``need`` motions, checking motion ``need - 1`` first (it usually fails)."""
-    px, py, pyaw = x, y, yaw
-    for _ in range(need - 1):
-        px, py, pyaw = arc_step(px, py, pyaw, kappa, s)
+    """free_run up to ``need`` motions, checking motion ``need - 1`` first (it usually fails).
+
+    Its start comes from one arc of ``need - 1`` motions' length, not from as many steps: the same
+    pose to rounding (about 1e-15 m), and this pre-check only decides whether the exact count runs.
+    """
+    px, py, pyaw = arc_step(x, y, yaw, kappa, (need - 1) * s)
     if not motion_free(model, px, py, pyaw, kappa, s):
         return 0
     return free_run(model, x, y, yaw, kappa, s, need)
