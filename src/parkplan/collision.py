@@ -561,6 +561,19 @@ def motion_samples(model: CollisionModel, kappa: float, s: float):
     return travel, n, model.body[3] + 0.5 * travel / n
 
 
+@njit(cache=True, inline="always")
+def _between_free(model: CollisionModel, x: float, y: float, yaw: float, kappa: float, ds: float, n: int,
+                  grow: float) -> bool:  # fmt: skip
+    """Are the ``n - 1`` samples between a motion's ends (steps of ``ds``) free, each rectangle grown
+    by ``grow``? (Inlined: no call, so no reference counting, in the hot callers.)"""
+    px, py, pyaw = x, y, yaw
+    for _ in range(n - 1):
+        px, py, pyaw = arc_step(px, py, pyaw, kappa, ds)
+        if rect_collides(model, px, py, pyaw, grow):
+            return False
+    return True
+
+
 @njit(cache=True)
 def motion_free_from(
     model: CollisionModel, x: float, y: float, yaw: float, kappa: float, s: float, start_grow: float
@@ -585,13 +598,7 @@ def motion_free_from(
         return True
     if grow > start_grow and rect_collides(model, x, y, yaw, grow):
         return False
-    ds = s / n
-    px, py, pyaw = x, y, yaw
-    for _ in range(n - 1):
-        px, py, pyaw = arc_step(px, py, pyaw, kappa, ds)
-        if rect_collides(model, px, py, pyaw, grow):
-            return False
-    return True
+    return _between_free(model, x, y, yaw, kappa, s / n, n, grow)
 
 
 @njit(cache=True)
@@ -610,13 +617,7 @@ def motion_free(
     ex, ey, eyaw = arc_step(x, y, yaw, kappa, s)
     if rect_collides(model, ex, ey, eyaw, grow) or (not start_free and rect_collides(model, x, y, yaw, grow)):
         return False
-    ds = s / n
-    px, py, pyaw = x, y, yaw
-    for _ in range(n - 1):
-        px, py, pyaw = arc_step(px, py, pyaw, kappa, ds)
-        if rect_collides(model, px, py, pyaw, grow):
-            return False
-    return True
+    return _between_free(model, x, y, yaw, kappa, s / n, n, grow)
 
 
 @njit(cache=True)
