@@ -65,10 +65,10 @@ def test_search_lines_are_exact_collision_free_motions_into_the_goal(trees) -> N
             assert np.allclose(end[:2], line.poses[i + 1, :2], atol=1e-9)
             assert abs(math.remainder(end[2] - line.poses[i + 1, 2], 2 * math.pi)) < 1e-9
             assert checker.motion_free(pose, math.atan(k * v.wheelbase), d)
-        # Nodes: 20 on the fixed-angle part, then more along the head at the same spacing.
-        idx = line.node_index
+        # Nodes: nodes_per_line on the fixed-angle part, then more along the head at the same spacing.
+        idx, per = line.node_index, TreeSettings().nodes_per_line
         n_arc = len(line.poses) - 1 - line.straight_steps
-        assert np.all(np.diff(idx) == idx[1] - idx[0]) and idx[19] < n_arc <= idx[20]
+        assert np.all(np.diff(idx) == idx[1] - idx[0]) and idx[per - 1] < n_arc <= idx[per]
         assert idx[-1] < len(line.poses) - 1
 
 
@@ -97,6 +97,9 @@ def test_open_search_settings_are_checked() -> None:
         TreeSettings(open_search_cell=0.0)
     with pytest.raises(ValueError, match="open_search_max_nodes"):
         TreeSettings(open_search_max_nodes=-1)
+    for name in ("open_search_steers", "search_steers"):  # one value would be full lock to one side
+        with pytest.raises(ValueError, match=f"^{name}: must be at least 2"):
+            TreeSettings(**{name: 1})
 
 
 def test_case20_lines_leave_the_pocket_and_plan_with_few_cusps() -> None:

@@ -150,7 +150,9 @@ class TreeSettings:
             raise ValueError(f"open_steers: must be at least 1, got {self.open_steers}")
         if self.max_shuffles < 0:
             raise ValueError(f"max_shuffles: must be non-negative, got {self.max_shuffles}")
-        for name in ("search_steers", "search_max_nodes", "search_max_exits"):
+        if self.search_steers < 2:  # spread from full lock left to full lock right
+            raise ValueError(f"search_steers: must be at least 2, got {self.search_steers}")
+        for name in ("search_max_nodes", "search_max_exits"):
             if getattr(self, name) < 0:
                 raise ValueError(f"{name}: must be non-negative, got {getattr(self, name)}")
         if not 0.0 <= self.turn_round_tol_deg <= 180.0:
@@ -167,9 +169,10 @@ class TreeSettings:
         """The ``open_search_*`` fields (kept apart from the slot search's checks)."""
         if self.open_search_motions < 1:
             raise ValueError(f"open_search_motions: must be at least 1, got {self.open_search_motions}")
-        for name in ("open_search_steers", "open_search_max_nodes"):
-            if getattr(self, name) < 0:
-                raise ValueError(f"{name}: must be non-negative, got {getattr(self, name)}")
+        if self.open_search_steers < 2:  # spread from full lock left to full lock right
+            raise ValueError(f"open_search_steers: must be at least 2, got {self.open_search_steers}")
+        if self.open_search_max_nodes < 0:
+            raise ValueError(f"open_search_max_nodes: must be non-negative, got {self.open_search_max_nodes}")
         for name in ("open_search_cell", "open_search_yaw_cell_deg"):
             if not getattr(self, name) > 0:
                 raise ValueError(f"{name}: must be positive, got {getattr(self, name)!r}")
@@ -197,7 +200,9 @@ class TargetTree:
     lines: tuple[Line, ...]
     dropped: int = 0  # strategy lines that could not be made collision-free
     settings: TreeSettings = field(default_factory=TreeSettings)
-    strategy: str = "single"  # "single" (one move), "shuffle-k" (k full-lock moves), "search-k" (k cusps)
+    # "single" (one move), "shuffle-k" (k full-lock moves), "search-k": k direction changes, in the
+    # searched head of a slot's lines, in the whole line of an open goal's (which has no slot part)
+    strategy: str = "single"
     note: str = ""  # what a fallback strategy found when it was not kept
 
     @property
@@ -440,6 +445,17 @@ def _line_from_drive_out(
     )
 
 
+def _max_arc(settings: TreeSettings, step: float) -> int:
+    """Motions of a full fixed-angle part: ``line_length`` rounded down to whole node spacings."""
+    per = settings.nodes_per_line
+    return per * max(1, int(settings.line_length / (per * step) + 1e-9))
+
+
+#: Steering values (full lock to full lock) of the test that a search pose can leave: is a full
+#: fixed-angle run free at one of them? Five keep the test cheap; the lines use every angle.
+ESCAPE_TEST_STEERS = 5
+
+
 def _fixed_angle_lines(
     model: CollisionModel,
     vehicle: Vehicle,
@@ -458,7 +474,7 @@ def _fixed_angle_lines(
     step = vehicle.step
     s = direction * step
     per = settings.nodes_per_line
-    max_arc = per * max(1, int(settings.line_length / (per * step) + 1e-9))
+    max_arc = _max_arc(settings, step)
     bx, by, byaw = base
     n_trans = free_run(model, bx, by, byaw, transition_kappa, s, max_transition)
     lines, dropped = [], 0
@@ -617,20 +633,21 @@ def open_search_tree(model: CollisionModel, vehicle: Vehicle, goal: np.ndarray,
     """
     step, kmax = vehicle.step, vehicle.max_curvature
     macro = settings.open_search_motions
-    per = settings.nodes_per_line
-    max_arc = per * max(1, int(settings.line_length / (per * step) + 1e-9))
-    kappas = np.linspace(-kmax, kmax, max(settings.open_search_steers, 1))
-    test = np.linspace(-kmax, kmax, 5)
+    max_arc = _max_arc(settings, step)
+    kappas = np.linspace(-kmax, kmax, settings.open_search_steers)
+    test = np.linspace(-kmax, kmax, ESCAPE_TEST_STEERS)
     steers = _open_steers(vehicle, settings)
     g = np.asarray(goal, dtype=float)
     lines: list[Line] = []
     cusps, searched = 0, []
+    lateral, sign, need = False, 1, -math.inf  # an open goal has no slot: every pose counts as out
+    any_heading = (0.0, 4.0)  # a tolerance >= pi accepts every heading
     for d in (1, -1):
         poses, parent, kap, dirs, found = _escape_search(
             model, g, vehicle.center_offset, kappas, macro * step, settings.open_search_cell,
-            math.radians(settings.open_search_yaw_cell_deg), False, 1, -math.inf, d, test,
+            math.radians(settings.open_search_yaw_cell_deg), lateral, sign, need, d, test,
             int(math.ceil(max_arc / macro)), settings.open_search_max_nodes, settings.search_max_exits,
-            0.0, 4.0,
+            *any_heading,
         )  # fmt: skip
         searched.append(len(poses))
         for node in found:
@@ -827,7 +844,8 @@ def _exit_free(model: CollisionModel, x: float, y: float, yaw: float, kappas: np
     return False
 
 
-#: Every this many motions of a run are tested first by :func:`_run_free`.
+#: Every this many motions of a run are tested first by :func:`_run_free`. Not a setting: it
+#: changes no answer, only the order of the tests.
 RUN_STRIDE = 8
 
 
@@ -977,10 +995,9 @@ def _search_lines(model, vehicle, goal, settings, steers, lateral: bool, sign: i
     ``heading`` (wanted heading, tolerance) restricts the escapes' heading (default: any).
     """
     step, kmax = vehicle.step, vehicle.max_curvature
-    per = settings.nodes_per_line
-    max_arc = per * max(1, int(settings.line_length / (per * step) + 1e-9))
-    kappas = np.linspace(-kmax, kmax, max(settings.search_steers, 1))
-    test = np.linspace(-kmax, kmax, 5)
+    max_arc = _max_arc(settings, step)
+    kappas = np.linspace(-kmax, kmax, settings.search_steers)
+    test = np.linspace(-kmax, kmax, ESCAPE_TEST_STEERS)
     poses, parent, kap, dirs, found = _escape_search(
         model, np.asarray(goal, dtype=float), vehicle.center_offset, kappas, step, settings.search_cell,
         math.radians(settings.search_yaw_cell_deg), lateral, sign, need, exit_dir, test, max_arc,
@@ -1099,7 +1116,9 @@ def build_tree(
     perpendicular or echelon slot (+1 forward, -1 reverse; default the paper's: perpendicular
     forward, echelon reverse). With ``shuffle``, when the one-move strategy yields no complete line,
     the shuffle strategy (:func:`parallel_shuffle_tree`, :func:`slot_shuffle_tree`) is tried and
-    kept if it yields more complete lines (then more lines); the planner asks for this.
+    kept if it yields more complete lines (then more lines), and after it the search
+    (:func:`search_tree`); for an open goal (no shuffle strategy) ``shuffle`` turns on the open
+    search (:func:`open_search_tree`) instead. The planner asks for this.
     """
     parked = np.atleast_2d(np.asarray(parked, dtype=float))
     for p in parked:
