@@ -24,11 +24,11 @@ TPCAP_DIR = Path(__file__).resolve().parents[2] / "shared" / "benchmarks" / "tpc
 SETTINGS = PlannerSettings(stop="early", max_steps=50_000)
 
 
-def _planner(turn_round_tol_deg: float = TreeSettings().turn_round_tol_deg) -> ParkingPlanner:
+def _planner(turn_round_tol_deg: float = TreeSettings().turn_round_tol_deg, **tree_kw) -> ParkingPlanner:
     path = TPCAP_DIR / "Case19.csv"
     if not path.is_file():
         pytest.skip(f"TPCAP cases not found at {TPCAP_DIR}; they live in ../shared beside the checkout")
-    tree = replace(SETTINGS.tree, turn_round_tol_deg=turn_round_tol_deg)
+    tree = replace(SETTINGS.tree, turn_round_tol_deg=turn_round_tol_deg, **tree_kw)
     scenario = tpcap_scenario(path, max_steer_deg=math.degrees(0.75))
     return ParkingPlanner(scenario, replace(SETTINGS, tree=tree))
 
@@ -85,6 +85,20 @@ def test_seeds_that_failed_now_plan(planners, seed: int) -> None:
     assert r.success, r.stats["stop_reason"]
     check = verify_result(turned.local, r)
     assert check.ok, check.violations
+
+
+def test_turn_from_the_escapes_or_else_from_the_parked_pose(planners) -> None:
+    # By default the turn is searched from the first search's escapes, out of the slot, in 1 m moves;
+    # with that search off, from the parked pose in single motions (slower, other lines).
+    _, turned = planners
+    assert "turned round from" in turned.target.note
+    fallback = _planner(open_search_max_nodes=0)
+    assert "turned round: first" in fallback.target.note
+    n = len(planners[0].target.lines)
+    extra = fallback.target.lines[n:]
+    assert extra and all(line.complete for line in extra)
+    start_yaw = fallback.local.start[2]
+    assert (_off(np.array([line.poses[line.node_index[0], 2] for line in extra]), start_yaw) < 30.0).any()
 
 
 def test_turn_round_tolerance_is_checked() -> None:

@@ -170,9 +170,10 @@ def _chain(
         Arrival pose (-1 if none), direction changes from ``start`` on, and the chain up to it.
     """
     n_s = pa.n_smooth
-    poses = np.empty((allowance + 1, 3))
-    dirs = np.empty(max(allowance, 0), dtype=np.int64)
-    ks = np.empty(max(allowance, 0), dtype=np.int64)
+    room = max(allowance, 0)  # negative where earlier chains spent more than the raw path had
+    poses = np.empty((room + 1, 3))
+    dirs = np.empty(room, dtype=np.int64)
+    ks = np.empty(room, dtype=np.int64)
     poses[0] = start
     x, y, yaw = start[0], start[1], start[2]
     target = pa.target

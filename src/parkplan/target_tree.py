@@ -1014,15 +1014,70 @@ def _search_lines(model, vehicle, goal, settings, steers, lateral: bool, sign: i
     axis = np.array([-u[1], u[0]]) if lateral else u
     reach = float((sign * rel @ axis).max())
     exhausted = len(poses) < settings.search_max_nodes and len(found) < settings.search_max_exits
+    heads = []  # (segments, end pose) of the escapes that gave complete lines
     for node in found:
         segs = _segments(parent, kap, dirs, int(node))
         more, _ = _fixed_angle_lines(model, vehicle, goal, segs, poses[node], exit_dir, steers, settings, 0.0,
                                      n_straight)  # fmt: skip
-        lines += [line for line in more if line.complete]
+        complete = [line for line in more if line.complete]
+        lines += complete
+        if complete:
+            heads.append((segs, poses[node].copy()))
         cusps = max(cusps, _cusps(segs))
         if len(lines) >= len(steers):
             break
-    return lines, cusps, (len(poses), exhausted, reach, len(found))
+    return lines, cusps, (len(poses), exhausted, reach, len(found)), heads
+
+
+#: Escapes of the first search from which :func:`_turned_round_lines` looks for a turn.
+TURN_ROUND_HEADS = 4
+
+
+def _turned_round_lines(model, vehicle, goal, settings, heads, steers, exit_dir: int,
+                        heading: tuple[float, float]):  # fmt: skip
+    """Lines that leave with the car turned round, found from the first search's escapes.
+
+    The car is already out of the slot at an escape, so the turn is a manoeuvre in the open: a
+    fewest-cusp search over moves of ``open_search_motions`` motions from the escape's pose (the
+    open search's grid and budget) for a pose within ``heading`` (wanted heading, tolerance) from
+    which a full fixed-angle run in gear ``exit_dir`` is free. Each line is the escape's head, the
+    turn (every 0.1 m motion checked again) and the fixed angles, complete lines only. Returns the
+    lines, the most cusps in a head and the poses searched.
+    """
+    step, kmax = vehicle.step, vehicle.max_curvature
+    macro = settings.open_search_motions
+    kappas = np.linspace(-kmax, kmax, settings.open_search_steers)
+    test = np.linspace(-kmax, kmax, ESCAPE_TEST_STEERS)
+    n_straight = int(round(settings.max_straight / step))
+    lateral, sign, need = False, 1, -math.inf  # out of the slot already: every pose counts as out
+    g = np.asarray(goal, dtype=float)
+    lines: list[Line] = []
+    cusps, searched = 0, 0
+    if settings.open_search_max_nodes <= 0:  # the open search's budget, 0: off
+        return lines, cusps, searched
+    for head, start in heads[:TURN_ROUND_HEADS]:
+        poses, parent, kap, dirs, found = _escape_search(
+            model, start, vehicle.center_offset, kappas, macro * step, settings.open_search_cell,
+            math.radians(settings.open_search_yaw_cell_deg), lateral, sign, need, exit_dir, test,
+            int(math.ceil(_max_arc(settings, step) / macro)), settings.open_search_max_nodes,
+            settings.search_max_exits, heading[0], heading[1],
+        )  # fmt: skip
+        searched += len(poses)
+        for node in found:
+            turn = [(k, d, n * macro) for k, d, n in _segments(parent, kap, dirs, int(node))]
+            segs = [*head, *turn]
+            base = _head_free(model, g, segs, step)
+            if base is None:
+                continue
+            more, _ = _fixed_angle_lines(model, vehicle, g, segs, base, exit_dir, steers, settings, 0.0,
+                                         n_straight)  # fmt: skip
+            complete = [line for line in more if line.complete]
+            lines += complete
+            if complete:
+                cusps = max(cusps, _cusps(segs))
+            if len(lines) >= len(steers):
+                return lines, cusps, searched
+    return lines, cusps, searched
 
 
 def _cusps(segs: list) -> int:
@@ -1050,10 +1105,13 @@ def search_tree(kind: str, model: CollisionModel, vehicle: Vehicle, parked: np.n
 
     Perpendicular and echelon searches also **turn round**: all their lines' entrances (outermost
     nodes) face one way along the aisle, so an RRT that arrives facing the other way must turn the
-    car itself. So for each exit a second search from the parked pose looks for escapes whose
-    heading is within ``turn_round_tol_deg`` of the mean entrance heading of that exit's lines plus
-    pi and from which a fixed-angle run in the *other* gear is free; its lines (fixed angles
-    -max..max) leave through the same exit with the car turned round, and are added.
+    car itself. So for each exit a second search looks for poses whose heading is within
+    ``turn_round_tol_deg`` of the mean entrance heading of that exit's lines plus pi and from which
+    a fixed-angle run in the *other* gear is free; its lines (fixed angles -max..max) leave through
+    the same exit with the car turned round, and are added. That search starts from the first
+    search's escapes (the car is out of the slot there; :func:`_turned_round_lines`, 1 m moves),
+    and only where it finds nothing from the parked pose in single motions (TPCAP case 19: 500
+    poses instead of 144,000).
     """
     parked = np.atleast_2d(parked)
     lines: list[Line] = []
@@ -1072,26 +1130,34 @@ def search_tree(kind: str, model: CollisionModel, vehicle: Vehicle, parked: np.n
     notes = []
     by_exit: dict[int, list[Line]] = {}  # non-parallel lines of each exit, for turning round
     for goal, lateral, sign, need, exit_dir, steers in jobs:
-        more, k, (n, exhausted, reach, n_out) = _search_lines(model, vehicle, goal, settings, steers, lateral,
-                                                              sign, need, exit_dir)  # fmt: skip
+        more, k, (n, exhausted, reach, n_out), heads = _search_lines(
+            model, vehicle, goal, settings, steers, lateral, sign, need, exit_dir)  # fmt: skip
         lines += more
         cusps = max(cusps, k)
         how = "all" if exhausted else "first"
         notes.append(f"{how} {n} poses, {n_out} out, {reach:.2f} of {need:.2f} m")
         if not lateral:
-            by_exit.setdefault(exit_dir, []).extend(more)
-    for d, first in by_exit.items():
+            first, escapes = by_exit.setdefault(exit_dir, ([], []))
+            first.extend(more)
+            escapes.extend(heads)
+    for d, (first, escapes) in by_exit.items():
         if not first or settings.turn_round_tol_deg <= 0:
             continue
         both = _steer_range(vehicle, settings, signed=True)
         back = (_entrance_heading(first) + math.pi, math.radians(settings.turn_round_tol_deg))
-        half = 0.5 * vehicle.length
-        turned, k, info = _search_lines(model, vehicle, parked[0], settings, both, False, d, half, -d, back)
-        n, exhausted, _, n_out = info
+        turned, k, n = _turned_round_lines(model, vehicle, parked[0], settings, escapes, both, -d, back)
+        if turned:
+            notes.append(f"turned round from {min(len(escapes), TURN_ROUND_HEADS)} escapes: {n} poses, "
+                         f"{len(turned)} lines")  # fmt: skip
+        else:  # no turn in the open: search from the parked pose itself
+            half = 0.5 * vehicle.length
+            turned, k, info, _ = _search_lines(model, vehicle, parked[0], settings, both, False, d, half, -d,
+                                               back)  # fmt: skip
+            n, exhausted, _, n_out = info
+            how = "all" if exhausted else "first"
+            notes.append(f"turned round: {how} {n} poses, {n_out} out, {len(turned)} lines")
         lines += turned
         cusps = max(cusps, k)
-        how = "all" if exhausted else "first"
-        notes.append(f"turned round: {how} {n} poses, {n_out} out, {len(turned)} lines")
     note = "search: " + "; ".join(notes)
     return TargetTree(kind, parked[0], tuple(lines), 0, settings, f"search-{cusps}", note)
 
