@@ -6,8 +6,10 @@ import sys
 from typing import NamedTuple
 
 import numpy as np
-from numba import njit
+from llvmlite import ir
+from numba import njit, types
 from numba.core.runtime import _nrt_python, rtsys
+from numba.extending import intrinsic
 
 from parkplan.borrowed import borrowed
 from parkplan.collision import CollisionChecker, motion_free
@@ -44,6 +46,25 @@ def _free_count(model, poses: np.ndarray, kappa: float, s: float, borrow: bool) 
     return n
 
 
+@intrinsic
+def _counted(typingctx, ary):
+    """Does this array carry a reference count (a non-null meminfo)? Test-only."""
+    if not isinstance(ary, types.Array):
+        return None
+
+    def codegen(context, builder, sig, args):
+        meminfo = context.make_array(ary)(context, builder, value=args[0]).meminfo
+        return builder.icmp_unsigned("!=", meminfo, ir.Constant(meminfo.type, None))
+
+    return types.boolean(ary), codegen
+
+
+@njit(cache=True)
+def _counts(p: _Pack, borrow: bool) -> tuple:
+    q = borrowed(p) if borrow else p
+    return _counted(q.a), _counted(q.b), _counted(q.inner[0])
+
+
 def _pack() -> _Pack:
     rng = np.random.default_rng(3)
     return _Pack(rng.random(7), rng.random((3, 4)), 1.5, (rng.random(5), 2.0))
@@ -69,6 +90,12 @@ def test_same_values_and_no_reference_count_change() -> None:
     assert [sys.getrefcount(x) for x in (p.a, p.b, p.inner[0])] == counts
     p.a[:] += 1.0  # the arrays are still the caller's, alive and writable
     assert _repeated(p, 1, True) == _weighted(p)
+
+
+def test_borrowed_views_carry_no_reference_count() -> None:
+    # What makes the calls below the kernel cheap: the views' meminfo is null, the tuple's is not.
+    assert _counts(_pack(), False) == (True, True, True)
+    assert _counts(_pack(), True) == (False, False, False)
 
 
 def test_collision_answers_unchanged_through_a_borrowed_model() -> None:
