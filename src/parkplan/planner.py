@@ -41,7 +41,7 @@ from numba import njit
 from parkplan.classify import SlotClass, classify
 from parkplan.collision import CollisionChecker
 from parkplan.frames import express_in, path_to_frame, poses_from
-from parkplan.poses import compose, inverse
+from parkplan.poses import compose, mover
 from parkplan.pursuit import motions
 from parkplan.region import RegionSettings, SamplingRegion, sampling_region
 from parkplan.result import SOURCE_RRT, SOURCE_TREE, Path, PlanResult, SearchTree, Status
@@ -379,8 +379,7 @@ def _join(poses, dirs, kap, target: TargetTree, line: int, node: int):
 @njit(cache=True)
 def _moved(a: np.ndarray, t: np.ndarray, poses: np.ndarray) -> np.ndarray:
     """``poses`` moved rigidly so that pose ``t`` would land on ``a``: (a * t^-1) * p for each p."""
-    ix, iy, iyaw = inverse(t[0], t[1], t[2])
-    gx, gy, gyaw = compose(a[0], a[1], a[2], ix, iy, iyaw)
+    gx, gy, gyaw = mover(a[0], a[1], a[2], t[0], t[1], t[2])
     out = np.empty_like(poses)
     for i in range(poses.shape[0]):
         out[i, 0], out[i, 1], out[i, 2] = compose(gx, gy, gyaw, poses[i, 0], poses[i, 1], poses[i, 2])

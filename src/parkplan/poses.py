@@ -60,6 +60,23 @@ def inverse(ax: float, ay: float, ayaw: float):
     return -c * ax - s * ay, s * ax - c * ay, wrap(-ayaw)
 
 
+@njit(cache=True)
+def mover(ax: float, ay: float, ayaw: float, tx: float, ty: float, tyaw: float):
+    """The rigid motion a * t^-1, which takes pose t onto pose a (and anything fixed to t with it)."""
+    ix, iy, iyaw = inverse(tx, ty, tyaw)
+    return compose(ax, ay, ayaw, ix, iy, iyaw)
+
+
+@njit(cache=True)
+def in_frames(frames: np.ndarray, targets: np.ndarray) -> np.ndarray:
+    """Each ``targets[i]`` in the frame of ``frames[i]``: frames[i]^-1 * targets[i], (N, 3)."""
+    out = np.empty_like(frames)
+    for i in range(frames.shape[0]):
+        ix, iy, iyaw = inverse(frames[i, 0], frames[i, 1], frames[i, 2])
+        out[i, 0], out[i, 1], out[i, 2] = compose(ix, iy, iyaw, targets[i, 0], targets[i, 1], targets[i, 2])
+    return out
+
+
 def wrap_array(angles: np.ndarray) -> np.ndarray:
     """Vectorised :func:`wrap` for numpy arrays."""
     r = np.pi - np.mod(np.pi - np.asarray(angles, dtype=float), TWO_PI)

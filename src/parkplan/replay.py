@@ -11,7 +11,7 @@ import numpy as np
 from numba import njit
 
 from parkplan.collision import CollisionModel, motion_free
-from parkplan.poses import compose, inverse
+from parkplan.poses import in_frames
 from parkplan.vehicle import arc_step
 
 
@@ -88,9 +88,6 @@ def direction_changes(directions: np.ndarray) -> int:
 @njit(cache=True)
 def rest_transforms(poses: np.ndarray) -> np.ndarray:
     """For each pose j, the path's end in pose j's frame: pose_j^-1 * end."""
-    out = np.empty_like(poses)
-    ex, ey, eyaw = poses[-1, 0], poses[-1, 1], poses[-1, 2]
-    for j in range(poses.shape[0]):
-        ix, iy, iyaw = inverse(poses[j, 0], poses[j, 1], poses[j, 2])
-        out[j, 0], out[j, 1], out[j, 2] = compose(ix, iy, iyaw, ex, ey, eyaw)
-    return out
+    ends = np.empty_like(poses)
+    ends[:] = poses[-1]
+    return in_frames(poses, ends)

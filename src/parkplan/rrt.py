@@ -34,7 +34,7 @@ from numba import njit
 
 from parkplan.borrowed import borrowed
 from parkplan.collision import CollisionModel, motion_free, pose_free
-from parkplan.poses import angle_diff, compose, inverse, pose_distance
+from parkplan.poses import angle_diff, compose, mover, pose_distance
 from parkplan.pursuit import Motions, best_candidate, resolve, within
 
 
@@ -107,8 +107,7 @@ def tail_free(
 
     Checked from the last motion back: a moved line collides, if anywhere, mostly at its end in the slot.
     """
-    ix, iy, iyaw = inverse(tx, ty, tyaw)
-    gx, gy, gyaw = compose(ax, ay, ayaw, ix, iy, iyaw)
+    gx, gy, gyaw = mover(ax, ay, ayaw, tx, ty, tyaw)
     for i in range(stop - 2, start - 1, -1):
         px, py, pyaw = compose(gx, gy, gyaw, line_poses[i, 0], line_poses[i, 1], line_poses[i, 2])
         if not motion_free(model, px, py, pyaw, line_kappas[i], line_dirs[i] * step):

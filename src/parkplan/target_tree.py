@@ -102,7 +102,8 @@ from parkplan.collision import (
     motion_samples,
     pose_free,
 )
-from parkplan.poses import compose, inverse
+from parkplan.poses import in_frames
+from parkplan.replay import replay
 from parkplan.vehicle import Vehicle, arc_step
 
 
@@ -248,7 +249,7 @@ class TargetTree:
         if chased.any():  # sample the nodes of complete lines only (module docstring)
             order = order[chased[cl[order]]]
         return PackedTree(line_poses, line_len, line_dirs, line_kappas, cl, ci, poses,
-                          _relative_goal(poses, goal), goal, order)
+                          in_frames(poses, goal), goal, order)
 
 
 class PackedTree(NamedTuple):
@@ -307,16 +308,6 @@ def handover(packed: PackedTree, vehicle: Vehicle, gap: float) -> PackedTree:
         mine = np.all(packed.conn_goal == goal, axis=1)
         keep[mine] = grown.pose_free(packed.conn_poses[mine])
     return packed.restricted(keep) if keep.any() and keep[packed.order].any() else packed
-
-
-@njit(cache=True)
-def _relative_goal(nodes: np.ndarray, goals: np.ndarray) -> np.ndarray:
-    """Each node's line end in the node's frame, node^-1 * goal: replaying the line from A ends at A * rel."""
-    rel = np.empty_like(nodes)
-    for i in range(nodes.shape[0]):
-        ix, iy, iyaw = inverse(nodes[i, 0], nodes[i, 1], nodes[i, 2])
-        rel[i, 0], rel[i, 1], rel[i, 2] = compose(ix, iy, iyaw, goals[i, 0], goals[i, 1], goals[i, 2])
-    return rel
 
 
 @njit(cache=True)
@@ -402,19 +393,7 @@ def _drive(start: np.ndarray, segments: list[tuple[float, int, int]], step: floa
     counts = np.array([n for _, _, n in segments], dtype=np.int64)  # a search's head has many short runs
     kappas = np.repeat(np.array([float(k) for k, _, _ in segments]), counts)
     dirs = np.repeat(np.array([d for _, d, _ in segments], dtype=np.int64), counts)
-    return _drive_poses(np.asarray(start, dtype=float), kappas, dirs, step), dirs, kappas
-
-
-@njit(cache=True)
-def _drive_poses(start: np.ndarray, kappas: np.ndarray, dirs: np.ndarray, step: float) -> np.ndarray:
-    """Poses (n + 1, 3) of the motions (kappas[i], dirs[i] * step) from ``start``."""
-    poses = np.empty((kappas.shape[0] + 1, 3))
-    poses[0] = start
-    x, y, yaw = start[0], start[1], start[2]
-    for i in range(kappas.shape[0]):
-        x, y, yaw = arc_step(x, y, yaw, kappas[i], dirs[i] * step)
-        poses[i + 1, 0], poses[i + 1, 1], poses[i + 1, 2] = x, y, yaw
-    return poses
+    return replay(np.asarray(start, dtype=float), dirs, kappas, step), dirs, kappas
 
 
 def _line_from_drive_out(
