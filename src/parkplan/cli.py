@@ -117,7 +117,7 @@ def _summary(scenario: Scenario, result, check, load_s: float | None = None) -> 
         p = result.path
         rrt = int((p.source == 0).sum())
         click.echo(f"path       {p.length:.2f} m, {p.n_steps} steps ({rrt} RRT + {p.n_steps - rrt} target "
-                   f"tree), {p.cusps} cusps, max steering change {p.max_steer_change:.3f} rad")
+                   f"tree), {p.cusps_text}, max steering change {p.max_steer_change:.3f} rad")
     if check is not None:
         verdict = "passed" if check.ok else "FAILED: " + "; ".join(check.violations[:3])
         click.echo(f"verifier   {verdict} (min clearance {check.min_clearance:.3f} m, "

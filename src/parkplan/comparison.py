@@ -39,8 +39,7 @@ class MethodRun:
         if r.path is None:
             return f"{self.method}: {r.status.value} ({r.stats.get('stop_reason', '')})"
         state = "verified" if self.verified else "UNVERIFIED"
-        cusps = f"{r.path.cusps} cusp{'' if r.path.cusps == 1 else 's'}"
-        return f"{self.method}: {state}, {1e3 * t:.0f} ms, {r.path.length:.1f} m, {cusps}"
+        return f"{self.method}: {state}, {1e3 * t:.0f} ms, {r.path.length:.1f} m, {r.path.cusps_text}"
 
 
 def run_methods(

@@ -140,7 +140,7 @@ def plot_plan(
     label = title or f"{scenario.name}: {st.get('method', '')} planner, {result.status.value}"
     if result.path is not None:
         label += (
-            f" — {result.path.length:.1f} m, {result.path.cusps} cusps, {st.get('rrt_steps', 0)} steps, "
+            f" — {result.path.length:.1f} m, {result.path.cusps_text}, {st.get('rrt_steps', 0)} steps, "
             f"{1e3 * st.get('total_time_s', 0):.0f} ms"
         )
     finish(ax, label, scenario)

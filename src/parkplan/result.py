@@ -71,6 +71,12 @@ class Path:
         return int(np.count_nonzero(np.diff(self.directions) != 0))
 
     @property
+    def cusps_text(self) -> str:
+        """The cusps for people: "1 cusp", "3 cusps"."""
+        n = self.cusps
+        return f"{n} cusp{'' if n == 1 else 's'}"
+
+    @property
     def max_steer_change(self) -> float:
         """Largest change of steering angle between consecutive steps [rad]."""
         if self.n_steps < 2:

@@ -308,8 +308,7 @@ def draw_grid(
         ax.tick_params(labelsize=7)
         path = p.result.path
         if p.ok:
-            cusps = f"{path.cusps} cusp" + ("" if path.cusps == 1 else "s")
-            verdict = f"ok, {p.cpu_s:.2f} s, {path.length:.0f} m, {cusps}"
+            verdict = f"ok, {p.cpu_s:.2f} s, {path.length:.0f} m, {path.cusps_text}"
         else:
             verdict = f"FAILED ({p.result.status.value}), {p.cpu_s:.1f} s"
         ax.set_title(f"{p.scenario.name}: {p.slot_class}\n{verdict}", fontsize=9,
