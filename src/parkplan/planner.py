@@ -196,7 +196,11 @@ class ParkingPlanner:
         ``stats["total_time_s"]`` counts this call only; ``prepare_time_s`` (collision model and
         target tree) is the one-time cost of the constructor. The result is in the scenario's frame.
         """
-        return self.to_world(self.plan_local(seed))
+        local = self.plan_local(seed)
+        t0 = time.perf_counter()
+        result = self.to_world(local)
+        result.stats["total_time_s"] += time.perf_counter() - t0  # the mapping is part of the plan
+        return result
 
     def plan_local(self, seed: int | np.random.Generator | None = None) -> PlanResult:
         """:meth:`plan`, with the result left in the goal frame (a plan of ``self.local``).

@@ -224,25 +224,23 @@ class TargetTree:
         line_len = np.zeros(n_lines, dtype=np.int64)
         line_dirs = np.zeros((n_lines, max(width - 1, 1)), dtype=np.int64)
         line_kappas = np.zeros((n_lines, max(width - 1, 1)))
-        conn_line, conn_index, sample, layer = [], [], [], []
         for i, line in enumerate(self.lines):
             n = len(line.poses)
             line_poses[i, :n] = line.poses
             line_len[i] = n
             line_dirs[i, : n - 1] = line.directions
             line_kappas[i, : n - 1] = line.kappas
-            offset = len(conn_index)
-            stop = int(line.node_index.max()) + 1  # the fixed-angle part, up to the innermost node
-            conn_line.extend([i] * stop)
-            conn_index.extend(range(stop))
-            sample.extend(offset + line.node_index)
-            layer.extend(range(len(line.node_index)))  # node_index is outermost first
-        cl = np.array(conn_line, dtype=np.int64)
-        ci = np.array(conn_index, dtype=np.int64)
+        # Candidates: the fixed-angle part of each line, up to its innermost node.
+        stops = np.array([int(line.node_index.max()) + 1 for line in self.lines], dtype=np.int64)
+        offsets = np.cumsum(stops) - stops
+        cl = np.repeat(np.arange(n_lines, dtype=np.int64), stops)
+        ci = np.arange(int(stops.sum()), dtype=np.int64) - np.repeat(offsets, stops)
+        nodes = [offset + line.node_index for offset, line in zip(offsets, self.lines, strict=True)]
+        sample_a = np.concatenate(nodes)
+        layer = np.concatenate([np.arange(len(line.node_index)) for line in self.lines])  # outermost first
+        order = sample_a[np.lexsort((cl[sample_a], layer))]
         poses = line_poses[cl, ci]
         goal = line_poses[cl, line_len[cl] - 1]
-        sample_a = np.array(sample, dtype=np.int64)
-        order = sample_a[np.lexsort((cl[sample_a], np.array(layer)))]
         along = self.kind in self.settings.extend_kinds  # perpendicular: lines along the aisle count
         chased = np.array([line.complete or (along and _fixed_turn(line) >= 0.5 * math.pi - 1e-9)
                            for line in self.lines])  # fmt: skip
@@ -304,10 +302,24 @@ def handover(packed: PackedTree, vehicle: Vehicle, gap: float) -> PackedTree:
     keep = np.ones(len(packed.conn_poses), dtype=bool)
     ends = packed.line_poses[np.arange(len(packed.line_len)), packed.line_len - 1]
     for goal in {tuple(end) for end in ends}:  # each parked pose (facing) once
-        grown = CollisionChecker([vehicle.footprint(np.array(goal), margin=gap)], vehicle, clearance=False)
-        mine = np.all(packed.conn_goal == goal, axis=1)
-        keep[mine] = grown.pose_free(packed.conn_poses[mine])
+        mine = np.all(packed.conn_goal == goal, axis=1) & _may_meet(packed.conn_poses, goal, vehicle, gap)
+        if mine.any():
+            grown = [vehicle.footprint(np.array(goal), margin=gap)]
+            keep[mine] = CollisionChecker(grown, vehicle, clearance=False).pose_free(packed.conn_poses[mine])
     return packed.restricted(keep) if keep.any() and keep[packed.order].any() else packed
+
+
+def _may_meet(poses: np.ndarray, goal, vehicle: Vehicle, gap: float) -> np.ndarray:
+    """Which bodies at ``poses`` are near enough to the parked footprint grown by ``gap`` to touch it:
+    their circumscribed circles meet (the others are certainly clear, so the exact test skips them)."""
+    centre = 0.5 * (vehicle.length - 2.0 * vehicle.rear_overhang)  # body centre ahead of the rear axle
+    half_l, half_w = 0.5 * vehicle.length, 0.5 * vehicle.width
+    reach = math.hypot(half_l, half_w) + math.hypot(half_l + gap, half_w + gap)
+    gx = goal[0] + centre * math.cos(goal[2])
+    gy = goal[1] + centre * math.sin(goal[2])
+    dx = poses[:, 0] + centre * np.cos(poses[:, 2]) - gx
+    dy = poses[:, 1] + centre * np.sin(poses[:, 2]) - gy
+    return np.hypot(dx, dy) <= reach * (1.0 + 1e-9) + 1e-9  # rounding: err towards the exact test
 
 
 @njit(cache=True)
@@ -450,26 +462,43 @@ def _fixed_angle_lines(
     """Drive-out lines from ``origin``: the ``head`` segments (which end at ``base``), a transition
     part at ``transition_kappa`` as short as collision-freedom allows (at most ``max_transition``
     motions), then a fixed angle. Returned reversed, as ways in, with the number dropped."""
+    n_trans = _transition_room(model, vehicle, base, direction, transition_kappa, max_transition)
+    lines = [_fixed_angle_line(model, vehicle, origin, head, base, direction, float(steer), settings,
+                               transition_kappa, n_trans) for steer in steers]  # fmt: skip
+    kept = [line for line in lines if line is not None]
+    return kept, len(lines) - len(kept)
+
+
+def _transition_room(model, vehicle: Vehicle, base, direction: int, kappa: float, max_transition: int) -> int:
+    """Free transition motions from ``base`` (at most ``max_transition``): the longest transition."""
+    return free_run(model, base[0], base[1], base[2], kappa, direction * vehicle.step, max_transition)
+
+
+def _fixed_angle_line(
+    model: CollisionModel,
+    vehicle: Vehicle,
+    origin: np.ndarray,
+    head: list[tuple[float, int, int]],
+    base: np.ndarray,
+    direction: int,
+    steer: float,
+    settings: TreeSettings,
+    transition_kappa: float,
+    n_trans: int,
+) -> Line | None:
+    """The line of :func:`_fixed_angle_lines` at one fixed angle ``steer``, or None if dropped."""
     step = vehicle.step
-    s = direction * step
     per = settings.nodes_per_line
     max_arc = _max_arc(settings, step)
-    bx, by, byaw = base
-    n_trans = free_run(model, bx, by, byaw, transition_kappa, s, max_transition)
-    lines, dropped = [], 0
-    for steer in steers:
-        kappa = math.tan(steer) / vehicle.wheelbase
-        best_m, best_free = shortest_transition(model, bx, by, byaw, transition_kappa, kappa, s, n_trans,
-                                                max_arc, per)  # fmt: skip
-        if best_m < 0:  # fewer free motions than nodes
-            dropped += 1
-            continue
-        sp = best_free // per
-        segs = [*head, (transition_kappa, direction, best_m)]
-        line = _line_from_drive_out(origin, segs, kappa, direction, sp * per, sp, per, step, float(steer),
-                                    sum(n for _, _, n in segs), best_free == max_arc)  # fmt: skip
-        lines.append(line)
-    return lines, dropped
+    kappa = math.tan(steer) / vehicle.wheelbase
+    best_m, best_free = shortest_transition(model, base[0], base[1], base[2], transition_kappa, kappa,
+                                            direction * step, n_trans, max_arc, per)  # fmt: skip
+    if best_m < 0:  # fewer free motions than nodes
+        return None
+    sp = best_free // per
+    segs = [*head, (transition_kappa, direction, best_m)]
+    return _line_from_drive_out(origin, segs, kappa, direction, sp * per, sp, per, step, steer,
+                                sum(n for _, _, n in segs), best_free == max_arc)  # fmt: skip
 
 
 def _extended(model: CollisionModel, vehicle: Vehicle, line: Line, settings: TreeSettings) -> Line:
@@ -532,19 +561,51 @@ def echelon_tree(
     model: CollisionModel, vehicle: Vehicle, goal: np.ndarray, settings: TreeSettings, exits=(-1,)
 ) -> TargetTree:
     """Echelon tree: out through each exit (reverse by default), shortest straight, fixed angle in
-    [0, 30] deg on the freer side."""
+    [0, 30] deg on the freer side (:func:`_freer_side`)."""
     n = int(round(settings.max_straight / vehicle.step))
     lines, dropped = [], 0
     for d in exits:
-        best = None
-        for sign in (1.0, -1.0):
-            steers = sign * _steer_range(vehicle, settings, signed=False)
-            more = _fixed_angle_lines(model, vehicle, goal, [], goal, d, steers, settings, 0.0, n)
-            if best is None or len(more[0]) > len(best[0]):
-                best = more
-        lines += best[0]
-        dropped += best[1]
+        more, lost = _freer_side(model, vehicle, goal, d, settings, n)
+        lines += more
+        dropped += lost
     return TargetTree("echelon", goal, tuple(lines), dropped, settings)
+
+
+def _freer_side(
+    model: CollisionModel, vehicle: Vehicle, goal: np.ndarray, d: int, settings: TreeSettings, n: int
+) -> tuple[list[Line], int]:
+    """The lines at fixed angles [0, 30] deg to the side (left or right) that keeps more of them,
+    the left one on a tie, with the number dropped.
+
+    Exactly what building both sides and counting gives, without the lines that cannot change
+    the choice: both full-lock lines first (they are the ones that meet the neighbours), then the
+    whole side that kept its own (the left if both or neither did), then the other side from full
+    lock inwards only while it can still keep enough lines to win.
+    """
+    angles = _steer_range(vehicle, settings, signed=False)
+    n_trans = _transition_room(model, vehicle, goal, d, 0.0, n)
+    built: dict[tuple[float, int], Line | None] = {}
+
+    def line(sign: float, i: int) -> Line | None:
+        if (sign, i) not in built:
+            built[sign, i] = _fixed_angle_line(model, vehicle, goal, [], goal, d, float(sign * angles[i]),
+                                               settings, 0.0, n_trans)  # fmt: skip
+        return built[sign, i]
+
+    last = len(angles) - 1
+    lead = -1.0 if line(1.0, last) is None and line(-1.0, last) is not None else 1.0
+    kept = sum(line(lead, i) is not None for i in range(len(angles)))
+    other, lost = -lead, 0
+    for i in range(last, -1, -1):
+        lost += line(other, i) is None
+        room = len(angles) - lost  # the most lines the other side can keep
+        if room < kept or (room == kept and other < 0):  # the right side must keep more to win
+            break
+    else:
+        if len(angles) - lost > kept or (len(angles) - lost == kept and other > 0):
+            lead = other
+    keep = [line(lead, i) for i in range(len(angles))]
+    return [ln for ln in keep if ln is not None], sum(ln is None for ln in keep)
 
 
 def open_tree(
