@@ -11,7 +11,18 @@ from parkplan.collision import CollisionChecker
 from parkplan.lots import echelon_lot, parallel_lot, perpendicular_lot
 from parkplan.planner import ParkingPlanner, PlannerSettings
 from parkplan.poses import compose
-from parkplan.target_tree import TargetTree, TreeSettings, _run_free, build_tree, free_run, point_tree
+from parkplan.target_tree import (
+    TargetTree,
+    TreeSettings,
+    _fixed_angle_lines,
+    _freer_side,
+    _may_meet,
+    _run_free,
+    _steer_range,
+    build_tree,
+    free_run,
+    point_tree,
+)
 from parkplan.vehicle import arc_step
 
 LOTS = {"perpendicular": perpendicular_lot, "parallel": parallel_lot, "echelon": echelon_lot}
@@ -286,3 +297,39 @@ def test_run_free_agrees_with_free_run() -> None:
         assert _run_free(model, x, y, yaw, kappa, s, np.empty((n, 3))) == want
         outcomes.add(want)
     assert outcomes == {True, False}
+
+
+@pytest.mark.parametrize(
+    "kwargs", [{}, {"slot_angle_deg": 45.0}, {"slot_angle_deg": 30.0}, {"slot_angle_deg": 75.0}],
+    ids=["60deg", "45deg", "30deg", "75deg"],
+)
+def test_freer_side_is_what_building_both_sides_gives(kwargs: dict) -> None:
+    """The echelon tree builds the second side only while it could still win; the lines must be
+    exactly those of building both sides and keeping the one with more lines (the left on a tie)."""
+    scenario = echelon_lot(**kwargs)
+    planner = ParkingPlanner(scenario, PlannerSettings(stop="early"))
+    v, s, model = scenario.vehicle, planner.settings.tree, planner.checker.model
+    goal, n = planner.local.parked_poses()[0], int(round(s.max_straight / scenario.vehicle.step))
+    for d in (1, -1):
+        sides = [_fixed_angle_lines(model, v, goal, [], goal, d, sign * _steer_range(v, s, signed=False),
+                                    s, 0.0, n) for sign in (1.0, -1.0)]  # fmt: skip
+        want = sides[1] if len(sides[1][0]) > len(sides[0][0]) else sides[0]
+        lines, dropped = _freer_side(model, v, goal, d, s, n)
+        assert dropped == want[1]
+        assert [line.steer for line in lines] == [line.steer for line in want[0]]
+        for a, b in zip(lines, want[0], strict=True):
+            assert np.array_equal(a.poses, b.poses) and np.array_equal(a.node_index, b.node_index)
+
+
+@pytest.mark.parametrize("lot", list(LOTS))
+def test_handover_keeps_what_the_exact_test_keeps(lot: str) -> None:
+    """The circle pre-test of the handover skips only poses the exact test would keep."""
+    planner = ParkingPlanner(LOTS[lot](), PlannerSettings(stop="early"))
+    packed, v, gap = planner.target.packed(), planner.local.vehicle, planner.settings.tree.handover_gap
+    for goal in {tuple(g) for g in packed.conn_goal}:
+        mine = np.all(packed.conn_goal == goal, axis=1)
+        exact = CollisionChecker([v.footprint(np.array(goal), margin=gap)], v, clearance=False)
+        free = exact.pose_free(packed.conn_poses[mine])
+        near = _may_meet(packed.conn_poses[mine], goal, v, gap)
+        assert np.all(free | near)  # every pose that touches the grown footprint is tested exactly
+        assert 0 < near.sum() < len(near)  # and the pre-test does skip some
