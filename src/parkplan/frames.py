@@ -128,10 +128,19 @@ def _moved(scenario: Scenario, move_points, move_poses, keeps_axes: bool) -> Sce
         scenario,
         start=move_poses(scenario.start)[0],
         goal=move_poses(scenario.goal)[0],
-        obstacles=tuple(move_points(o) for o in obstacles),
+        obstacles=_move_all(move_points, obstacles),
         meta=meta,
         **fields,
     )
+
+
+def _move_all(move_points, polygons: tuple[np.ndarray, ...]) -> tuple[np.ndarray, ...]:
+    """Every polygon moved by one call of ``move_points`` (point by point, so exactly as one by one)."""
+    if not polygons:
+        return ()
+    moved = move_points(np.concatenate(polygons, axis=0, dtype=float))
+    ends = np.cumsum([len(p) for p in polygons]).tolist()
+    return tuple(moved[a:b] for a, b in zip([0, *ends[:-1]], ends, strict=True))
 
 
 def express_in(scenario: Scenario, frame: np.ndarray) -> Scenario:

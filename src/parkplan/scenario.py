@@ -74,8 +74,7 @@ class Scenario:
     def __post_init__(self) -> None:
         object.__setattr__(self, "start", _pose_array(self.start, "start"))
         object.__setattr__(self, "goal", _pose_array(self.goal, "goal"))
-        polys = tuple(_polygon(p, f"obstacles[{i}].polygon") for i, p in enumerate(self.obstacles))
-        object.__setattr__(self, "obstacles", polys)
+        object.__setattr__(self, "obstacles", _polygons(self.obstacles))
         if self.slot is not None and self.slot not in SLOT_KINDS:
             raise ScenarioError(f"slot: must be one of {', '.join(SLOT_KINDS)}, got {self.slot!r}")
         if self.bounds is not None:
@@ -177,6 +176,39 @@ def _polygon(value: Any, where: str) -> np.ndarray:
     if shapely.Polygon(arr).area <= 0:
         raise ScenarioError(f"{where}: has zero area")
     return arr
+
+
+def _polygons(values: Any) -> tuple[np.ndarray, ...]:
+    """Every obstacle checked and cleaned as by :func:`_polygon`, for numeric arrays in a few
+    whole-set calls (a fresh problem maps and re-checks all its obstacles); anything else, and any
+    problem, goes one by one, which names the first bad polygon."""
+    values = tuple(values)
+    if not values or not all(
+        isinstance(v, np.ndarray) and v.dtype.kind in "iuf" and v.ndim == 2 and v.shape[1] == 2 and len(v)
+        for v in values
+    ):
+        return _one_by_one(values)
+    arr = np.concatenate(values, axis=0, dtype=float)
+    sizes = [len(v) for v in values]
+    ends = np.cumsum(sizes)
+    first = ends - sizes
+    prev = np.arange(len(arr)) - 1
+    prev[first] = ends - 1  # each ring's first vertex follows its last
+    keep = np.any(arr != arr[prev], axis=1)
+    if not keep.all():
+        sizes = np.add.reduceat(keep, first).tolist()
+        arr = arr[keep]
+    if not np.isfinite(arr).all() or min(sizes) < 3:
+        return _one_by_one(values)
+    rings = shapely.linearrings(arr, indices=np.repeat(np.arange(len(sizes)), sizes))
+    if not shapely.is_simple(rings).all() or not (shapely.area(shapely.polygons(rings)) > 0).all():
+        return _one_by_one(values)
+    ends = np.cumsum(sizes).tolist()
+    return tuple(arr[a:b] for a, b in zip([0, *ends[:-1]], ends, strict=True))
+
+
+def _one_by_one(values: tuple) -> tuple[np.ndarray, ...]:
+    return tuple(_polygon(p, f"obstacles[{i}].polygon") for i, p in enumerate(values))
 
 
 def _bounds(value: Any) -> tuple[float, float, float, float]:
