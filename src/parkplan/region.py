@@ -56,13 +56,13 @@ either side).
 
 from __future__ import annotations
 
+import heapq
 import math
 from dataclasses import dataclass, replace
 
 import numpy as np
 import shapely
-from scipy.sparse import coo_matrix
-from scipy.sparse.csgraph import dijkstra
+from numba import njit
 
 from parkplan.collision import squared_distance_transform
 from parkplan.frames import points_from, poses_from, poses_to
@@ -347,9 +347,12 @@ def route_guide(region: SamplingRegion, local: Scenario, settings: RegionSetting
     if np.any(ends < 0):
         return None
     passable[ends] = True
-    field = _route_field(passable, nx, ny, cell, int(ends[1]))
+    enough = s.guide_min_route_lengths * v.length
+    field = _route_field(passable, nx, ny, cell, int(ends[1]), int(ends[0]), enough)
+    if field is None:
+        return None
     route = float(field[ends[0]])
-    if not math.isfinite(route) or route <= s.guide_min_route_lengths * v.length:
+    if not math.isfinite(route) or route <= enough:
         return None
     heading = None if s.guide_heading_spread >= math.pi else _downhill(field, nx, ny)
     return replace(guide, field=field, route=route, heading=heading)
@@ -407,23 +410,52 @@ def _mark(grid: np.ndarray, pts: np.ndarray, x0: float, y0: float, cell: float) 
     grid[j[ok], i[ok]] = True
 
 
-def _route_field(passable: np.ndarray, nx: int, ny: int, cell: float, goal: int) -> np.ndarray:
-    """Route distance [m] from every cell to cell ``goal`` over 8-connected passable cells."""
-    idx = np.arange(nx * ny).reshape(ny, nx)
-    ok = passable.reshape(ny, nx)
-    rows, cols, weights = [], [], []
-    for dj, di in ((0, 1), (1, 0), (1, 1), (1, -1)):
-        a = idx[: ny - dj, max(-di, 0) : nx - max(di, 0)]
-        b = idx[dj:, max(di, 0) : nx - max(-di, 0)] if di >= 0 else idx[dj:, : nx + di]
-        both = ok.ravel()[a] & ok.ravel()[b]
-        rows.append(a[both])
-        cols.append(b[both])
-        weights.append(np.full(int(both.sum()), cell * math.hypot(di, dj)))
-    graph = coo_matrix((np.concatenate(weights), (np.concatenate(rows), np.concatenate(cols))),
-                       shape=(nx * ny, nx * ny)).tocsr()  # fmt: skip
-    field = dijkstra(graph, directed=False, indices=goal)
+def _route_field(
+    passable: np.ndarray, nx: int, ny: int, cell: float, goal: int, start: int = -1, enough: float = -1.0
+) -> np.ndarray | None:
+    """Route distance [m] from every cell to cell ``goal`` over 8-connected passable cells; None as
+    soon as cell ``start`` is found within ``enough`` of the goal (the caller then needs no field).
+
+    Each cell's distance is the least over its neighbours of their distance plus the step, the same
+    float whichever shortest-path search finds it; this one (Dijkstra on the grid itself) stops early
+    and needs no graph.
+    """
+    diagonal = cell * math.hypot(1, 1)
+    field, short = _grid_dijkstra(passable.reshape(ny, nx), goal, cell, diagonal, start, enough)
+    if short:
+        return None
     field[~passable] = np.inf
     return field
+
+
+@njit(cache=True)
+def _grid_dijkstra(ok: np.ndarray, goal: int, straight: float, diagonal: float, start: int, enough: float):
+    """Dijkstra from ``goal`` over the passable cells ``ok`` (ny, nx), 8-connected (module docstring);
+    returns (field, True) early once ``start`` is settled within ``enough``, else (field, False)."""
+    ny, nx = ok.shape
+    dist = np.full(nx * ny, np.inf)
+    done = np.zeros(nx * ny, dtype=np.bool_)
+    dist[goal] = 0.0
+    heap = [(0.0, goal)]
+    while heap:
+        d, u = heapq.heappop(heap)
+        if done[u]:
+            continue
+        done[u] = True
+        if u == start and d <= enough:
+            return dist, True
+        j, i = divmod(u, nx)
+        for dj in range(-1, 2):
+            for di in range(-1, 2):
+                jj, ii = j + dj, i + di
+                if (dj == 0 and di == 0) or jj < 0 or jj >= ny or ii < 0 or ii >= nx or not ok[jj, ii]:
+                    continue
+                v = jj * nx + ii
+                nd = d + (straight if dj == 0 or di == 0 else diagonal)
+                if nd < dist[v]:
+                    dist[v] = nd
+                    heapq.heappush(heap, (nd, v))
+    return dist, False
 
 
 def box_around(scenario: Scenario, pad: float) -> tuple[float, float, float, float]:
