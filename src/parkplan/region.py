@@ -335,7 +335,9 @@ def route_guide(region: SamplingRegion, local: Scenario, settings: RegionSetting
     cell = max(s.guide_cell, math.sqrt(float(np.prod(size)) / s.guide_max_cells))
     nx, ny = (max(int(math.ceil(float(n) / cell)), 1) for n in size)
     to_box = (lambda p: p) if region.origin is None else (lambda p: points_from(region.origin, p))
-    passable = _clearance(region, [to_box(p) for p in local.obstacles], nx, ny, cell) >= 0.5 * v.width
+    sizes = [len(p) for p in local.obstacles]
+    corners = to_box(np.concatenate(local.obstacles) if sizes else np.zeros((0, 2)))
+    passable = _clearance(region, corners, sizes, nx, ny, cell) >= 0.5 * v.width
     if region.hull is not None:
         i, j = np.meshgrid(np.arange(nx), np.arange(ny))
         cx, cy = region.lo[0] + (i.ravel() + 0.5) * cell, region.lo[1] + (j.ravel() + 0.5) * cell
@@ -375,17 +377,20 @@ def _downhill(field: np.ndarray, nx: int, ny: int) -> np.ndarray:
 
 
 def _clearance(
-    region: SamplingRegion, obstacles: list[np.ndarray], nx: int, ny: int, cell: float
+    region: SamplingRegion, corners: np.ndarray, sizes: list[int], nx: int, ny: int, cell: float
 ) -> np.ndarray:
     """Each cell centre's distance [m] to the nearest cell an obstacle's boundary passes through
     (its edges sampled half a cell apart; a lower bound, up to half a cell diagonal, on the distance
     to the obstacle) and, for a bounds box, to the box's edges. An obstacle's inside is enclosed by
-    such cells, so the route never enters it."""
+    such cells, so the route never enters it. The obstacles' vertices are ``corners``, one polygon
+    after the other (``sizes`` vertices each)."""
     occupied = np.zeros((ny, nx), dtype=bool)
     x0, y0 = float(region.lo[0]), float(region.lo[1])
-    if obstacles:
-        a = np.vstack(obstacles)
-        b = np.vstack([np.roll(p, -1, axis=0) for p in obstacles])
+    if sizes:
+        ends = np.cumsum(sizes)
+        after = np.arange(len(corners)) + 1
+        after[ends - 1] = ends - sizes  # a polygon's last vertex joins its first
+        a, b = corners, corners[after]
         n = np.ceil(np.hypot(*(b - a).T) / (0.5 * cell)).astype(np.int64) + 1
         first = np.repeat(np.cumsum(n) - n, n)
         t = (np.arange(int(n.sum())) - first) / np.repeat(n - 1, n)
