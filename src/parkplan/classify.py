@@ -108,16 +108,53 @@ class SlotClass:
 
 
 class _Geometry:
-    """Obstacles in the goal frame as shapely polygons, with a spatial index."""
+    """Obstacles in the goal frame as shapely polygons, with a spatial index and their boxes."""
 
     def __init__(self, obstacles: tuple[np.ndarray, ...]) -> None:
-        self.polys = [shapely.Polygon(p) for p in obstacles]
+        sizes = [len(p) for p in obstacles]
+        if sizes:
+            ring_of = np.repeat(np.arange(len(sizes)), sizes)
+            self.polys = shapely.polygons(shapely.linearrings(np.concatenate(obstacles), indices=ring_of))
+        else:
+            self.polys = np.empty(0, dtype=object)
         self.tree = shapely.STRtree(self.polys)
+        self.boxes = shapely.bounds(self.polys).reshape(-1, 4)  # xmin, ymin, xmax, ymax
 
-    def pieces(self, x0: float, x1: float, y0: float, y1: float) -> list:
-        """The parts of the obstacles inside the box, as shapely geometries."""
-        box = shapely.box(x0, y0, x1, y1)
-        return [self.polys[i].intersection(box) for i in self.tree.query(box, predicate="intersects")]
+    def near(self, x0: float, x1: float, y0: float, y1: float) -> np.ndarray:
+        """Indices of the obstacles that meet the box."""
+        return self.tree.query(shapely.box(x0, y0, x1, y1), predicate="intersects")
+
+    def pieces(
+        self, x0: float, x1: float, y0: float, y1: float, which: np.ndarray | None = None
+    ) -> np.ndarray:
+        """The parts inside the box of the obstacles that meet it (or of those numbered ``which``),
+        as shapely geometries."""
+        which = self.near(x0, x1, y0, y1) if which is None else which
+        return shapely.intersection(self.polys[which], shapely.box(x0, y0, x1, y1))
+
+
+def _band_gap(geometry: _Geometry, box: tuple[float, float, float, float], gap_of) -> float:
+    """Least ``max(0, gap_of(bounds))`` over the obstacle pieces in ``box`` (inf if none).
+
+    A piece lies in its obstacle's box clipped to ``box``, and ``gap_of`` only grows as the piece
+    shrinks, so that clipped box gives each obstacle a lower bound: obstacles are cut (the costly
+    part) nearest first, and only while their bound is below the least gap found.
+    """
+    x0, x1, y0, y1 = box
+    which = geometry.near(*box)
+    b = geometry.boxes[which]
+    clipped = np.column_stack((np.maximum(b[:, 0], x0), np.maximum(b[:, 1], y0),
+                               np.minimum(b[:, 2], x1), np.minimum(b[:, 3], y1)))  # fmt: skip
+    bound = np.maximum(gap_of(clipped.T), 0.0)
+    bound -= 1e-9 * (1.0 + np.abs(bound))  # the cut's corners are rounded
+    best = math.inf
+    for k in np.argsort(bound, kind="stable").tolist():
+        if bound[k] >= best:
+            break
+        piece = geometry.pieces(*box, which=which[k : k + 1])[0]
+        if not piece.is_empty:
+            best = min(best, max(0.0, gap_of(piece.bounds)))
+    return best
 
 
 def gaps(geometry: _Geometry, vehicle: Vehicle) -> tuple[float, float, float, float]:
@@ -130,20 +167,14 @@ def gaps(geometry: _Geometry, vehicle: Vehicle) -> tuple[float, float, float, fl
         ((-r, f, hw, hw + reach), lambda b: b[1] - hw),
         ((-r, f, -hw - reach, -hw), lambda b: -hw - b[3]),
     )
-    out = []
-    for box, gap_of in bands:
-        found = [max(0.0, gap_of(p.bounds)) for p in geometry.pieces(*box) if not p.is_empty]
-        out.append(min(found, default=math.inf))
-    return tuple(out)  # type: ignore[return-value]
+    return tuple(_band_gap(geometry, box, gap_of) for box, gap_of in bands)  # type: ignore[return-value]
 
 
-def _intervals(pieces: list) -> list[tuple[float, float]]:
+def _intervals(pieces: np.ndarray) -> list[tuple[float, float]]:
     """x-extents of the connected parts of ``pieces``, merged where they overlap or touch."""
-    spans = []
-    for piece in pieces:
-        for part in getattr(piece, "geoms", [piece]):
-            if not part.is_empty:
-                spans.append((part.bounds[0], part.bounds[2]))
+    parts = shapely.get_parts(pieces)
+    box = shapely.bounds(parts[~shapely.is_empty(parts)]).reshape(-1, 4)
+    spans = list(zip(box[:, 0].tolist(), box[:, 2].tolist(), strict=True))
     merged: list[list[float]] = []
     for a, b in sorted(spans):
         if merged and a <= merged[-1][1]:
