@@ -118,40 +118,33 @@ class _Geometry:
         else:
             self.polys = np.empty(0, dtype=object)
         self.tree = shapely.STRtree(self.polys)
-        self.boxes = shapely.bounds(self.polys).reshape(-1, 4)  # xmin, ymin, xmax, ymax
+        self.boxes = shapely.bounds(self.polys).reshape(-1, 4).tolist()  # xmin, ymin, xmax, ymax
 
-    def near(self, x0: float, x1: float, y0: float, y1: float) -> np.ndarray:
-        """Indices of the obstacles that meet the box."""
-        return self.tree.query(shapely.box(x0, y0, x1, y1), predicate="intersects")
-
-    def pieces(
-        self, x0: float, x1: float, y0: float, y1: float, which: np.ndarray | None = None
-    ) -> np.ndarray:
-        """The parts inside the box of the obstacles that meet it (or of those numbered ``which``),
-        as shapely geometries."""
-        which = self.near(x0, x1, y0, y1) if which is None else which
-        return shapely.intersection(self.polys[which], shapely.box(x0, y0, x1, y1))
+    def pieces(self, x0: float, x1: float, y0: float, y1: float) -> np.ndarray:
+        """The parts of the obstacles inside the box, as shapely geometries."""
+        box = shapely.box(x0, y0, x1, y1)
+        return shapely.intersection(self.polys[self.tree.query(box, predicate="intersects")], box)
 
 
-def _band_gap(geometry: _Geometry, box: tuple[float, float, float, float], gap_of) -> float:
-    """Least ``max(0, gap_of(bounds))`` over the obstacle pieces in ``box`` (inf if none).
+def _band_gap(geometry: _Geometry, band: tuple[float, float, float, float], gap_of) -> float:
+    """Least ``max(0, gap_of(bounds))`` over the obstacle pieces in the box ``band`` (inf if none).
 
-    A piece lies in its obstacle's box clipped to ``box``, and ``gap_of`` only grows as the piece
+    A piece lies in its obstacle's box clipped to the band, and ``gap_of`` only grows as the piece
     shrinks, so that clipped box gives each obstacle a lower bound: obstacles are cut (the costly
     part) nearest first, and only while their bound is below the least gap found.
     """
-    x0, x1, y0, y1 = box
-    which = geometry.near(*box)
-    b = geometry.boxes[which]
-    clipped = np.column_stack((np.maximum(b[:, 0], x0), np.maximum(b[:, 1], y0),
-                               np.minimum(b[:, 2], x1), np.minimum(b[:, 3], y1)))  # fmt: skip
-    bound = np.maximum(gap_of(clipped.T), 0.0)
-    bound -= 1e-9 * (1.0 + np.abs(bound))  # the cut's corners are rounded
+    x0, x1, y0, y1 = band
+    box = shapely.box(x0, y0, x1, y1)
+    bound = []
+    for i in geometry.tree.query(box, predicate="intersects").tolist():
+        bx0, by0, bx1, by1 = geometry.boxes[i]
+        low = max(0.0, gap_of((max(bx0, x0), max(by0, y0), min(bx1, x1), min(by1, y1))))
+        bound.append((low - 1e-9 * (1.0 + low), i))  # the cut's corners are rounded
     best = math.inf
-    for k in np.argsort(bound, kind="stable").tolist():
-        if bound[k] >= best:
+    for low, i in sorted(bound):
+        if low >= best:
             break
-        piece = geometry.pieces(*box, which=which[k : k + 1])[0]
+        piece = shapely.intersection(geometry.polys[i], box)
         if not piece.is_empty:
             best = min(best, max(0.0, gap_of(piece.bounds)))
     return best
