@@ -9,6 +9,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+import shapely
 
 from parkplan.classify import classify
 from parkplan.frames import mirror, move
@@ -121,3 +122,28 @@ def test_tpcap_gaps_match_the_summary(summary) -> None:
                 assert gap == pytest.approx(float(row[name]), abs=0.006), (i, name)
             else:  # blank: over 5 m
                 assert gap > 5.0, (i, name)
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_band_gaps_equal_cutting_every_obstacle(seed: int) -> None:
+    # The gaps skip cutting obstacles that cannot be nearest; the result is the plain minimum.
+    from parkplan.classify import _Geometry, gaps
+    from parkplan.vehicle import Vehicle
+
+    rng = np.random.default_rng(seed)
+    obstacles = []
+    for _ in range(25):
+        c, r = rng.uniform(-12, 12, 2), rng.uniform(0.3, 4.0)
+        a = np.sort(rng.uniform(0, 2 * math.pi, int(rng.integers(3, 8))))
+        obstacles.append(c + r * np.column_stack((np.cos(a), np.sin(a))))
+    v = Vehicle()
+    r, f, hw, reach = v.rear_overhang, v.length - v.rear_overhang, 0.5 * v.width, 3.0 * v.length
+    geometry = _Geometry(tuple(obstacles))
+    want = []
+    bands = (((f, f + reach, -hw, hw), 0, 1, -f), ((-r - reach, -r, -hw, hw), 2, -1, -r),
+             ((-r, f, hw, hw + reach), 1, 1, -hw), ((-r, f, -hw - reach, -hw), 3, -1, -hw))  # fmt: skip
+    for (x0, x1, y0, y1), k, sign, off in bands:
+        pieces = [shapely.Polygon(p).intersection(shapely.box(x0, y0, x1, y1)) for p in obstacles]
+        found = [max(0.0, sign * p.bounds[k] + off) for p in pieces if not p.is_empty]
+        want.append(min(found, default=math.inf))
+    assert gaps(geometry, v) == tuple(want) and any(math.isfinite(g) for g in want)

@@ -131,3 +131,57 @@ def test_guide_makes_a_long_route_cheaper() -> None:
         if on:
             assert verify_result(sc, runs[0]).ok
     assert steps[True] < 0.7 * steps[False]
+
+
+def _scipy_field(passable: np.ndarray, nx: int, ny: int, cell: float, goal: int) -> np.ndarray:
+    """The route field by scipy's Dijkstra over the explicit 8-connected graph (the reference)."""
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import dijkstra
+
+    idx = np.arange(nx * ny).reshape(ny, nx)
+    ok = passable.reshape(ny, nx)
+    rows, cols, weights = [], [], []
+    for dj, di in ((0, 1), (1, 0), (1, 1), (1, -1)):
+        a = idx[: ny - dj, max(-di, 0) : nx - max(di, 0)]
+        b = idx[dj:, max(di, 0) : nx - max(-di, 0)]
+        both = ok[: ny - dj, max(-di, 0) : nx - max(di, 0)] & ok[dj:, max(di, 0) : nx - max(-di, 0)]
+        rows.append(a[both])
+        cols.append(b[both])
+        weights.append(np.full(int(both.sum()), cell * math.hypot(di, dj)))
+    graph = coo_matrix((np.concatenate(weights), (np.concatenate(rows), np.concatenate(cols))),
+                       shape=(nx * ny, nx * ny)).tocsr()  # fmt: skip
+    field = dijkstra(graph, directed=False, indices=goal)
+    field[~passable] = np.inf
+    return field
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_grid_route_field_is_scipys(seed: int) -> None:
+    # The grid search gives bitwise the field of a shortest-path search over the explicit graph,
+    # and stops early exactly when the start lies within ``enough``.
+    from parkplan.region import _route_field
+
+    rng = np.random.default_rng(seed)
+    nx, ny = int(rng.integers(5, 60)), int(rng.integers(5, 40))
+    passable = rng.random(nx * ny) > rng.uniform(0.1, 0.4)
+    goal, start = (int(c) for c in rng.choice(nx * ny, 2, replace=False))
+    passable[[goal, start]] = True
+    want = _scipy_field(passable, nx, ny, 0.5, goal)
+    got = _route_field(passable, nx, ny, 0.5, goal)
+    assert np.array_equal(got, want)
+    route = want[start]
+    if math.isfinite(route):
+        assert _route_field(passable, nx, ny, 0.5, goal, start, route) is None
+        assert _route_field(passable, nx, ny, 0.5, goal, start, np.nextafter(route, 0.0)) is not None
+
+
+def test_long_route_field_is_scipys() -> None:
+    from parkplan.region import _route_field
+
+    sc = long_lot(60.0)
+    guide = region_of(sc).guide
+    assert guide is not None
+    passable = np.isfinite(guide.field)
+    goal = int(np.argmin(guide.field))
+    assert np.array_equal(_scipy_field(passable, guide.nx, guide.ny, guide.cell, goal), guide.field)
+    assert np.array_equal(_route_field(passable, guide.nx, guide.ny, guide.cell, goal), guide.field)

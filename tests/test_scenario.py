@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from parkplan.lots import echelon_lot, parallel_lot, perpendicular_lot
-from parkplan.scenario import Scenario, ScenarioError, load_scenario, scenario_from_dict
+from parkplan.scenario import Scenario, ScenarioError, _polygon, load_scenario, scenario_from_dict
 from parkplan.vehicle import Vehicle
 
 SQUARE = [[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]]
@@ -222,3 +222,36 @@ def test_parked_poses_flip_keeps_footprint() -> None:
     np.testing.assert_allclose(a, b, atol=1e-12)
     assert abs(math.remainder(parked[1, 2] - parked[0, 2] - math.pi, 2 * math.pi)) < 1e-12
     assert perpendicular_lot().parked_poses().shape == (1, 3)
+
+
+SHAPES = {
+    "square": [[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]],
+    "bow tie": [[0.0, 0.0], [2.0, 2.0], [2.0, 0.0], [0.0, 2.0]],
+    "two points": [[0.0, 0.0], [1.0, 1.0], [1.0, 1.0]],
+    "flat": [[0.0, 0.0], [1.0, 0.0], [2.0, 0.0]],
+    "nan": [[0.0, 0.0], [1.0, np.nan], [0.0, 1.0]],
+    "closed": [[0.0, 0.0], [3.0, 0.0], [3.0, 1.0], [3.0, 1.0], [0.0, 0.0]],
+}
+
+
+@pytest.mark.parametrize("bad", ["bow tie", "two points", "flat", "nan"])
+@pytest.mark.parametrize("where", [0, 2])
+def test_whole_set_check_raises_as_one_by_one(bad: str, where: int) -> None:
+    # Obstacles given as arrays are checked all at once; the error is still the first bad one's.
+    shapes = [np.array(SHAPES["square"]) + k for k in range(3)]
+    shapes[where] = np.array(SHAPES[bad])
+    with pytest.raises(ScenarioError) as whole:
+        Scenario(start=[0, 0, 0], goal=[1, 1, 0], obstacles=tuple(shapes))
+    with pytest.raises(ScenarioError) as single:
+        _polygon(shapes[where], f"obstacles[{where}].polygon")
+    assert str(whole.value) == str(single.value) and f"obstacles[{where}]" in str(whole.value)
+
+
+def test_whole_set_check_cleans_as_one_by_one() -> None:
+    closed, square = np.array(SHAPES["closed"]), np.array(SHAPES["square"], dtype=np.float32)
+    shapes = (closed, square, np.array([[0, 0], [2, 0], [0, 2]]))
+    got = Scenario(start=[0, 0, 0], goal=[1, 1, 0], obstacles=shapes).obstacles
+    want = [_polygon(p, "p") for p in shapes]
+    assert [g.shape for g in got] == [(3, 2), (4, 2), (3, 2)]
+    for g, w, given in zip(got, want, shapes, strict=True):
+        assert g.dtype == np.float64 and np.array_equal(g, w) and not np.shares_memory(g, given)
