@@ -78,12 +78,16 @@ def walls_around(corners: np.ndarray, thickness: float = WALL_THICKNESS) -> list
     at the corners and leave no gap.
     """
     walls = []
+    pts = np.asarray(corners, dtype=float)
+    sides = pts[[1, 2, 3, 0]] - pts
     for i in range(4):
-        a, b = corners[i], corners[(i + 1) % 4]
-        u = (b - a) / np.linalg.norm(b - a)
-        out = np.array([u[1], -u[0]])  # right of a counter-clockwise side = outside
-        a0, b0 = a - thickness * u, b + thickness * u
-        walls.append(np.array([a0, b0, b0 + thickness * out, a0 + thickness * out]))
+        (ax, ay), (bx, by) = pts[i].tolist(), pts[(i + 1) % 4].tolist()
+        n = math.sqrt(sides[i].dot(sides[i]))  # as np.linalg.norm (same float)
+        ux, uy = (bx - ax) / n, (by - ay) / n
+        ox, oy = thickness * uy, thickness * -ux  # right of a counter-clockwise side = outside
+        a0x, a0y = ax - thickness * ux, ay - thickness * uy
+        b0x, b0y = bx + thickness * ux, by + thickness * uy
+        walls.append(np.array([[a0x, a0y], [b0x, b0y], [b0x + ox, b0y + oy], [a0x + ox, a0y + oy]]))
     return walls
 
 

@@ -400,9 +400,8 @@ def _clearance(
     else:
         out = np.full((ny, nx), np.inf)
     if region.is_bounds:
-        i, j = np.meshgrid(np.arange(nx), np.arange(ny))
-        cx, cy = x0 + (i + 0.5) * cell, y0 + (j + 0.5) * cell
-        edge = np.minimum.reduce([cx - x0, region.hi[0] - cx, cy - y0, region.hi[1] - cy])
+        cx, cy = x0 + (np.arange(nx) + 0.5) * cell, y0 + (np.arange(ny)[:, None] + 0.5) * cell
+        edge = np.minimum(np.minimum(cx - x0, region.hi[0] - cx), np.minimum(cy - y0, region.hi[1] - cy))
         out = np.minimum(out, edge)
     return out.ravel()
 
