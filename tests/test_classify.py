@@ -124,7 +124,7 @@ def test_tpcap_gaps_match_the_summary(summary) -> None:
                 assert gap > 5.0, (i, name)
 
 
-@pytest.mark.parametrize("seed", range(4))
+@pytest.mark.parametrize("seed", range(8))
 def test_band_gaps_equal_cutting_every_obstacle(seed: int) -> None:
     # The gaps skip cutting obstacles that cannot be nearest; the result is the plain minimum.
     from parkplan.classify import _Geometry, gaps
@@ -132,12 +132,17 @@ def test_band_gaps_equal_cutting_every_obstacle(seed: int) -> None:
 
     rng = np.random.default_rng(seed)
     obstacles = []
-    for _ in range(25):
-        c, r = rng.uniform(-12, 12, 2), rng.uniform(0.3, 4.0)
-        a = np.sort(rng.uniform(0, 2 * math.pi, int(rng.integers(3, 8))))
-        obstacles.append(c + r * np.column_stack((np.cos(a), np.sin(a))))
     v = Vehicle()
     r, f, hw, reach = v.rear_overhang, v.length - v.rear_overhang, 0.5 * v.width, 3.0 * v.length
+    for _ in range(25):  # convex and star-shaped (concave) polygons
+        c, radius = rng.uniform(-12, 12, 2), rng.uniform(0.3, 4.0)
+        a = np.sort(rng.uniform(0, 2 * math.pi, int(rng.integers(3, 9))))
+        radius = radius * (rng.uniform(0.3, 1.0, len(a)) if seed % 2 else np.ones(len(a)))
+        poly = c + radius[..., None] * np.column_stack((np.cos(a), np.sin(a)))
+        if shapely.Polygon(poly).is_valid:  # angles spanning less than pi cross at the centre
+            obstacles.append(poly)
+    for x0, y0 in ((f, -hw - 1.0), (-r - 2.0, hw), (f + 1.0, hw), (-r, -hw - 3.0)):  # edges on band edges
+        obstacles.append(np.array([[x0, y0], [x0 + 2.0, y0], [x0 + 2.0, y0 + 1.0], [x0, y0 + 1.0]]))
     geometry = _Geometry(tuple(obstacles))
     want = []
     bands = (((f, f + reach, -hw, hw), 0, 1, -f), ((-r - reach, -r, -hw, hw), 2, -1, -r),

@@ -52,6 +52,7 @@ from dataclasses import dataclass
 
 import numpy as np
 import shapely
+from numba import njit
 
 from parkplan.frames import box_corners, express_in, walls_around
 from parkplan.scenario import Scenario
@@ -112,13 +113,16 @@ class _Geometry:
 
     def __init__(self, obstacles: tuple[np.ndarray, ...]) -> None:
         sizes = [len(p) for p in obstacles]
+        self.verts = np.concatenate(obstacles) if sizes else np.zeros((0, 2))
+        self.size = np.array(sizes, dtype=np.int64)
+        self.first = np.cumsum(self.size) - self.size
         if sizes:
             ring_of = np.repeat(np.arange(len(sizes)), sizes)
-            self.polys = shapely.polygons(shapely.linearrings(np.concatenate(obstacles), indices=ring_of))
+            self.polys = shapely.polygons(shapely.linearrings(self.verts, indices=ring_of))
         else:
             self.polys = np.empty(0, dtype=object)
         self.tree = shapely.STRtree(self.polys)
-        self.boxes = shapely.bounds(self.polys).reshape(-1, 4).tolist()  # xmin, ymin, xmax, ymax
+        self.box_array = shapely.bounds(self.polys).reshape(-1, 4)  # xmin, ymin, xmax, ymax
 
     def pieces(self, x0: float, x1: float, y0: float, y1: float) -> np.ndarray:
         """The parts of the obstacles inside the box, as shapely geometries."""
@@ -126,41 +130,92 @@ class _Geometry:
         return shapely.intersection(self.polys[self.tree.query(box, predicate="intersects")], box)
 
 
-def _band_gap(geometry: _Geometry, band: tuple[float, float, float, float], gap_of) -> float:
-    """Least ``max(0, gap_of(bounds))`` over the obstacle pieces in the box ``band`` (inf if none).
-
-    A piece lies in its obstacle's box clipped to the band, and ``gap_of`` only grows as the piece
-    shrinks, so that clipped box gives each obstacle a lower bound: obstacles are cut (the costly
-    part) nearest first, and only while their bound is below the least gap found.
-    """
-    x0, x1, y0, y1 = band
-    box = shapely.box(x0, y0, x1, y1)
-    bound = []
-    for i in geometry.tree.query(box, predicate="intersects").tolist():
-        bx0, by0, bx1, by1 = geometry.boxes[i]
-        low = max(0.0, gap_of((max(bx0, x0), max(by0, y0), min(bx1, x1), min(by1, y1))))
-        bound.append((low - 1e-9 * (1.0 + low), i))  # the cut's corners are rounded
-    best = math.inf
-    for low, i in sorted(bound):
-        if low >= best:
-            break
-        piece = shapely.intersection(geometry.polys[i], box)
-        if not piece.is_empty:
-            best = min(best, max(0.0, gap_of(piece.bounds)))
-    return best
-
-
 def gaps(geometry: _Geometry, vehicle: Vehicle) -> tuple[float, float, float, float]:
-    """Front, rear, left and right gaps [m] of the parked footprint (module docstring)."""
+    """Front, rear, left and right gaps [m] of the parked footprint (module docstring).
+
+    Cutting an obstacle by a band (exact, shapely) is the costly part, so each obstacle's gap is
+    first bounded from below by the box of its cut found in floats (:func:`_cut_boxes`, grown by
+    its rounding), and obstacles are cut nearest first only while that bound is below the least
+    gap found: the same least gap as cutting them all.
+    """
     r, f, hw = vehicle.rear_overhang, vehicle.length - vehicle.rear_overhang, 0.5 * vehicle.width
     reach = REACH_LENGTHS * vehicle.length
-    bands = (
-        ((f, f + reach, -hw, hw), lambda b: b[0] - f),
-        ((-r - reach, -r, -hw, hw), lambda b: -r - b[2]),
-        ((-r, f, hw, hw + reach), lambda b: b[1] - hw),
-        ((-r, f, -hw - reach, -hw), lambda b: -hw - b[3]),
-    )
-    return tuple(_band_gap(geometry, box, gap_of) for box, gap_of in bands)  # type: ignore[return-value]
+    limits = np.array([(f, -hw, f + reach, hw), (-r - reach, -hw, -r, hw),
+                       (-r, hw, f, hw + reach), (-r, -hw - reach, f, -hw)])  # fmt: skip
+    gap_of = (lambda b: b[0] - f, lambda b: -r - b[2], lambda b: b[1] - hw, lambda b: -hw - b[3])
+    boxes = shapely.box(*limits.T)
+    band, obstacle = geometry.tree.query(boxes, predicate="intersects")
+    slack = 1e-9 * (1.0 + float(np.abs(geometry.verts).max(initial=0.0)) + float(np.abs(limits).max()))
+    cuts = _cut_boxes(geometry.verts, geometry.first, geometry.size, obstacle, limits[band], slack)
+    bounds: list[list[tuple[float, int]]] = [[], [], [], []]
+    for k, i, cut in zip(band.tolist(), obstacle.tolist(), cuts.tolist(), strict=True):
+        low = max(0.0, gap_of[k](cut))
+        bounds[k].append((low - 1e-9 * (1.0 + low), i))
+    best = [math.inf] * 4
+    for k in range(4):
+        for low, i in sorted(bounds[k]):
+            if low >= best[k]:
+                break
+            piece = shapely.intersection(geometry.polys[i], boxes[k])
+            if not piece.is_empty:
+                best[k] = min(best[k], max(0.0, gap_of[k](piece.bounds)))
+    return tuple(best)  # type: ignore[return-value]
+
+
+@njit(cache=True)
+def _cut_boxes(verts, first, size, obstacle, lim, slack):
+    """Box (xmin, ymin, xmax, ymax) of each obstacle ``obstacle[m]`` cut by the box ``lim[m]``,
+    grown by ``slack`` (more than the rounding here), or the box itself where the cut shows
+    nothing: the extremes of the cut's boundary, which are those of the obstacle's edges clipped
+    to the box (grown by ``slack``) and of the box's corners in or within ``slack`` of the obstacle."""
+    out = np.empty((len(obstacle), 4))
+    for m in range(len(obstacle)):
+        x0, y0, x1, y1 = lim[m, 0], lim[m, 1], lim[m, 2], lim[m, 3]
+        lo_x, lo_y, hi_x, hi_y = np.inf, np.inf, -np.inf, -np.inf
+        o, n = first[obstacle[m]], size[obstacle[m]]
+        for e in range(n):
+            ax, ay = verts[o + e, 0], verts[o + e, 1]
+            dx, dy = verts[o + (e + 1) % n, 0] - ax, verts[o + (e + 1) % n, 1] - ay
+            t0, t1 = 0.0, 1.0
+            sides = ((-dx, ax - x0 + slack), (dx, x1 - ax + slack),
+                     (-dy, ay - y0 + slack), (dy, y1 - ay + slack))  # fmt: skip
+            for p, q in sides:  # p t <= q keeps the point in the grown box
+                if p == 0.0:
+                    if q < 0.0:
+                        t0 = 2.0
+                elif p < 0.0:
+                    t0 = max(t0, q / p)
+                else:
+                    t1 = min(t1, q / p)
+            if t0 <= t1:
+                for t in (t0, t1):
+                    lo_x, hi_x = min(lo_x, ax + t * dx), max(hi_x, ax + t * dx)
+                    lo_y, hi_y = min(lo_y, ay + t * dy), max(hi_y, ay + t * dy)
+        for cx, cy in ((x0, y0), (x1, y0), (x1, y1), (x0, y1)):
+            if _near_or_in(verts, o, n, cx, cy, slack):
+                lo_x, hi_x, lo_y, hi_y = min(lo_x, cx), max(hi_x, cx), min(lo_y, cy), max(hi_y, cy)
+        if lo_x > hi_x:
+            lo_x, lo_y, hi_x, hi_y = x0, y0, x1, y1
+        out[m, 0], out[m, 1], out[m, 2], out[m, 3] = lo_x - slack, lo_y - slack, hi_x + slack, hi_y + slack
+    return out
+
+
+@njit(cache=True)
+def _near_or_in(verts, o, n, px, py, slack) -> bool:
+    """Is the point inside the polygon ``verts[o : o + n]`` (even-odd), or within ``slack`` of an
+    edge (where the float test may err)?"""
+    inside = False
+    for e in range(n):
+        ax, ay = verts[o + e, 0], verts[o + e, 1]
+        bx, by = verts[o + (e + 1) % n, 0], verts[o + (e + 1) % n, 1]
+        dx, dy = bx - ax, by - ay
+        ll = dx * dx + dy * dy
+        t = 0.0 if ll == 0.0 else min(1.0, max(0.0, ((px - ax) * dx + (py - ay) * dy) / ll))
+        if math.hypot(px - ax - t * dx, py - ay - t * dy) <= slack:
+            return True
+        if (ay > py) != (by > py) and px < ax + (py - ay) * dx / dy:
+            inside = not inside
+    return inside
 
 
 def _intervals(pieces: np.ndarray) -> list[tuple[float, float]]:
