@@ -109,11 +109,12 @@ class SlotClass:
 
 
 class _Geometry:
-    """Obstacles in the goal frame as shapely polygons, with a spatial index and their boxes."""
+    """Obstacles in the goal frame as shapely polygons, with a spatial index, and their vertices
+    one polygon after the other (``size`` each, from ``first``)."""
 
     def __init__(self, obstacles: tuple[np.ndarray, ...]) -> None:
         sizes = [len(p) for p in obstacles]
-        self.verts = np.concatenate(obstacles) if sizes else np.zeros((0, 2))
+        self.verts = np.concatenate(obstacles, dtype=float) if sizes else np.zeros((0, 2))
         self.size = np.array(sizes, dtype=np.int64)
         self.first = np.cumsum(self.size) - self.size
         if sizes:
@@ -122,7 +123,6 @@ class _Geometry:
         else:
             self.polys = np.empty(0, dtype=object)
         self.tree = shapely.STRtree(self.polys)
-        self.box_array = shapely.bounds(self.polys).reshape(-1, 4)  # xmin, ymin, xmax, ymax
 
     def pieces(self, x0: float, x1: float, y0: float, y1: float) -> np.ndarray:
         """The parts of the obstacles inside the box, as shapely geometries."""
