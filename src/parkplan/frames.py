@@ -78,12 +78,16 @@ def walls_around(corners: np.ndarray, thickness: float = WALL_THICKNESS) -> list
     at the corners and leave no gap.
     """
     walls = []
+    pts = np.asarray(corners, dtype=float)
+    sides = pts[[1, 2, 3, 0]] - pts
     for i in range(4):
-        a, b = corners[i], corners[(i + 1) % 4]
-        u = (b - a) / np.linalg.norm(b - a)
-        out = np.array([u[1], -u[0]])  # right of a counter-clockwise side = outside
-        a0, b0 = a - thickness * u, b + thickness * u
-        walls.append(np.array([a0, b0, b0 + thickness * out, a0 + thickness * out]))
+        (ax, ay), (bx, by) = pts[i].tolist(), pts[(i + 1) % 4].tolist()
+        n = math.sqrt(sides[i].dot(sides[i]))  # as np.linalg.norm (same float)
+        ux, uy = (bx - ax) / n, (by - ay) / n
+        ox, oy = thickness * uy, thickness * -ux  # right of a counter-clockwise side = outside
+        a0x, a0y = ax - thickness * ux, ay - thickness * uy
+        b0x, b0y = bx + thickness * ux, by + thickness * uy
+        walls.append(np.array([[a0x, a0y], [b0x, b0y], [b0x + ox, b0y + oy], [a0x + ox, a0y + oy]]))
     return walls
 
 
@@ -128,10 +132,19 @@ def _moved(scenario: Scenario, move_points, move_poses, keeps_axes: bool) -> Sce
         scenario,
         start=move_poses(scenario.start)[0],
         goal=move_poses(scenario.goal)[0],
-        obstacles=tuple(move_points(o) for o in obstacles),
+        obstacles=_move_all(move_points, obstacles),
         meta=meta,
         **fields,
     )
+
+
+def _move_all(move_points, polygons: tuple[np.ndarray, ...]) -> tuple[np.ndarray, ...]:
+    """Every polygon moved by one call of ``move_points`` (point by point, so exactly as one by one)."""
+    if not polygons:
+        return ()
+    moved = move_points(np.concatenate(polygons, axis=0, dtype=float))
+    ends = np.cumsum([len(p) for p in polygons]).tolist()
+    return tuple(moved[a:b] for a, b in zip([0, *ends[:-1]], ends, strict=True))
 
 
 def express_in(scenario: Scenario, frame: np.ndarray) -> Scenario:
