@@ -309,7 +309,7 @@ def test_motion_free_from_agrees_with_motion_free(seed: int) -> None:
     assert outcomes == {True, False}
 
 
-@pytest.mark.parametrize("seed", range(4))
+@pytest.mark.parametrize("seed", range(8))
 def test_squared_edt_equals_scipy(seed: int) -> None:
     from scipy.ndimage import distance_transform_edt
 
@@ -317,25 +317,106 @@ def test_squared_edt_equals_scipy(seed: int) -> None:
 
     rng = np.random.default_rng(seed)
     shape = (int(rng.integers(1, 60)), int(rng.integers(1, 60)))
-    occ = rng.random(shape) < rng.choice([0.002, 0.05, 0.5])
+    occ = rng.random(shape) < [0.002, 0.05, 0.5, 0.9][seed % 4]
     occ.flat[rng.integers(occ.size)] = True
     assert np.array_equal(np.sqrt(squared_distance_transform(occ)), distance_transform_edt(~occ))
 
 
+def test_squared_edt_of_nothing_is_far() -> None:
+    from parkplan.collision import squared_distance_transform
+
+    sq = squared_distance_transform(np.zeros((3, 5), dtype=bool))
+    assert np.all(sq == (3 * 3 + 5 * 5 + 1) ** 2)
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_occupancy_is_every_cell_the_obstacles_touch(seed: int) -> None:
+    """A cell is occupied exactly when its closed square meets an obstacle (shapely)."""
+    from parkplan.collision import _occupancy
+
+    rng = np.random.default_rng(seed)
+    obstacles = [_star_polygon(rng, int(k), rng.uniform(-4, 4, 2), 0.1, 3.0) for k in rng.integers(3, 12, 6)]
+    obstacles.append(np.array([[-9.0, -1.0], [9.0, -1.0], [9.0, -0.5], [-9.0, -0.5]]))  # past two edges
+    m = build_model(obstacles, Vehicle(), clearance=False)
+    x0, y0, h, nx, ny = -5.03, -4.97, 0.2, 50, 47
+    occ = _occupancy(m.edges, m.verts, m.poly_start, x0, y0, h, nx, ny)
+    i, j = np.meshgrid(np.arange(nx), np.arange(ny))
+    cells = shapely.box(x0 + i * h, y0 + j * h, x0 + (i + 1) * h, y0 + (j + 1) * h)
+    want = shapely.intersects(cells, shapely.union_all([shapely.Polygon(p) for p in obstacles]))
+    assert 0.1 < want.mean() < 0.9
+    np.testing.assert_array_equal(occ, want)
+
+
+def _turned_box(rng: np.random.Generator) -> np.ndarray:
+    """Corners (4, 2, counter-clockwise) of a rectangle turned by a random angle."""
+    a = rng.uniform(-np.pi, np.pi)
+    u, w = np.array([math.cos(a), math.sin(a)]), np.array([-math.sin(a), math.cos(a)])
+    o = rng.uniform(-3, 3, 2)
+    lx, ly = rng.uniform(6, 14, 2)
+    return np.array([o, o + lx * u, o + lx * u + ly * w, o + ly * w]) - 0.5 * (lx * u + ly * w)
+
+
 @pytest.mark.parametrize("seed", range(3))
 def test_field_box_changes_no_answer(seed: int) -> None:
-    """A field cut to a box (or no field at all) gives every pose and motion the same verdict."""
+    """A field cut to a box, turned or not (or no field at all), gives every pose and motion the
+    same verdict."""
+    from parkplan.frames import walls_around
+
     rng = np.random.default_rng(seed)
     v = Vehicle()
+    box = _turned_box(rng)
     obstacles = [_star_polygon(rng, 9, rng.uniform(-12, 12, 2), 0.5, 2.5) for _ in range(12)]
+    obstacles += walls_around(box)
     cut = CollisionChecker(obstacles, v, field_box=(-4.0, 5.0, -6.0, 3.0))
+    turned = CollisionChecker(obstacles, v, field_box=box)
     full, bare = CollisionChecker(obstacles, v), CollisionChecker(obstacles, v, clearance=False)
+    hull = CollisionChecker(obstacles, v, field_box=(*np.sort(box[[0, 2], 0]), *np.sort(box[[1, 3], 1])))
     assert 0 < cut.model.clear.size < full.model.clear.size
-    poses = _random_poses(rng, 3000, np.array([-15.0, -15.0]), np.array([15.0, 15.0]))
-    verdicts = [c.pose_free(poses) for c in (cut, full, bare)]
+    assert turned.model.clear_grid[4] != 0.0 and turned.model.clear.size < full.model.clear.size
+    checkers = (cut, turned, full, bare, hull)
+    poses = np.vstack((
+        _random_poses(rng, 3000, np.array([-15.0, -15.0]), np.array([15.0, 15.0])),
+        _random_poses(rng, 3000, box.min(axis=0), box.max(axis=0)),
+    ))  # fmt: skip
+    verdicts = [c.pose_free(poses) for c in checkers]
     assert verdicts[0].any() and not verdicts[0].all()
-    assert np.array_equal(verdicts[0], verdicts[1]) and np.array_equal(verdicts[0], verdicts[2])
-    for p in poses[:400]:
+    for other in verdicts[1:]:
+        assert np.array_equal(verdicts[0], other)
+    for p in poses[2600:3400]:
         steer, direction = float(rng.uniform(-0.5, 0.5)), int(rng.choice([-1, 1]))
-        moves = {c.motion_free(p, steer, direction, 0.5) for c in (cut, full, bare)}
+        moves = {c.motion_free(p, steer, direction, 0.5) for c in checkers}
         assert len(moves) == 1
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_turned_field_is_a_lower_bound(seed: int) -> None:
+    """Every point of the field, turned or not, is at least its cell's clearance from every
+    obstacle (shapely distances), and away from the grid's edge at most two cell diagonals closer."""
+    rng = np.random.default_rng(seed)
+    box = _turned_box(rng)
+    obstacles = [_star_polygon(rng, 9, rng.uniform(-8, 8, 2), 0.3, 2.0) for _ in range(8)]
+    union = shapely.union_all([shapely.Polygon(p) for p in obstacles])
+    for field_box in (box, None):
+        m = build_model(obstacles, Vehicle(), field_box=field_box)
+        x0, y0, h, c, s = m.clear_grid
+        ny, nx = m.clear.shape
+        ij = np.column_stack((rng.uniform(0, nx, 4000), rng.uniform(0, ny, 4000)))
+        u, w = x0 + ij[:, 0] * h, y0 + ij[:, 1] * h  # grid coordinates, back to the world's
+        pts = np.column_stack((c * u - s * w, s * u + c * w))
+        bound = m.clear[ij[:, 1].astype(int), ij[:, 0].astype(int)]
+        true = shapely.distance(shapely.points(pts), union)
+        assert np.all(bound <= true)
+        # Tight to two cell diagonals where the grid's edge does not cap the bound.
+        inner = true < h * np.min(np.column_stack((ij, [nx, ny] - ij)), axis=1) - 2 * h
+        assert inner.mean() > 0.1 and np.all(true[inner] - bound[inner] <= 2 * math.sqrt(2) * h)
+
+
+def test_field_box_corners_of_an_upright_box_give_the_same_field() -> None:
+    rng = np.random.default_rng(5)
+    obstacles = [_star_polygon(rng, 7, rng.uniform(-8, 8, 2), 0.3, 2.0) for _ in range(8)]
+    corners = np.array([[-4.0, -6.0], [5.0, -6.0], [5.0, 3.0], [-4.0, 3.0]])
+    a = build_model(obstacles, Vehicle(), field_box=(-4.0, 5.0, -6.0, 3.0))
+    for turn in range(4):  # any corner first: the sides are the axes
+        b = build_model(obstacles, Vehicle(), field_box=np.roll(corners, turn, axis=0))
+        assert np.array_equal(a.clear, b.clear) and np.array_equal(a.clear_grid, b.clear_grid)
+    assert tuple(a.clear_grid[3:]) == (1.0, 0.0)

@@ -60,7 +60,7 @@ class CollisionModel(NamedTuple):
     body: np.ndarray  # (4,) rear extent, front extent, half width, safety margin
     resolution: float  # largest travel of any body point between two motion samples [m]
     clear: np.ndarray  # (ny, nx) lower bound on the obstacle distance of any point of each cell
-    clear_grid: np.ndarray  # (3,) origin x, origin y, cell size of ``clear``
+    clear_grid: np.ndarray  # (5,) origin x, origin y, cell size of ``clear``; cos, sin of its x axis
 
 
 def _cell_lists(boxes: np.ndarray, origin: np.ndarray, cell: float, shape: tuple[int, int]):
@@ -92,6 +92,25 @@ def _fill_cells(i0, i1, j0, j1, nx: int, ny: int):
                 items[fill[j * nx + i]] = k
                 fill[j * nx + i] += 1
     return start, items
+
+
+def _polygons(obstacles: Sequence[np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
+    """All polygons' vertices (V, 2), one polygon after another, and each one's offset (M + 1,);
+    a repeated first vertex (a closed ring of more than three points) is dropped."""
+    polys = [np.asarray(p, dtype=float).reshape(-1, 2) for p in obstacles]
+    if not polys:
+        return np.zeros((0, 2)), np.zeros(1, dtype=np.int64)
+    counts = np.array([len(p) for p in polys], dtype=np.int64)
+    if not counts.all():
+        raise ValueError(f"obstacle {int(np.argmin(counts))}: a polygon needs at least one vertex")
+    verts = np.concatenate(polys)
+    end = np.cumsum(counts)
+    closed = (counts > 3) & np.all(verts[end - counts] == verts[end - 1], axis=1)
+    if closed.any():
+        keep = np.ones(len(verts), dtype=np.bool_)
+        keep[end[closed] - 1] = False
+        verts, counts = verts[keep], counts - closed
+    return verts, np.concatenate(([0], np.cumsum(counts))).astype(np.int64)
 
 
 def build_model(
@@ -132,18 +151,17 @@ def build_model(
         raise ValueError(f"resolution: must be positive, got {resolution!r}")
     if not margin >= 0:
         raise ValueError(f"margin: must be non-negative, got {margin!r}")
-    polys = [np.asarray(p, dtype=float).reshape(-1, 2) for p in obstacles]
-    polys = [p[:-1] if len(p) > 3 and np.array_equal(p[0], p[-1]) else p for p in polys]
-    if polys:
-        verts = np.vstack(polys)
-        poly_start = np.concatenate(([0], np.cumsum([len(p) for p in polys]))).astype(np.int64)
-        edges = np.vstack([np.hstack((p, np.roll(p, -1, axis=0))) for p in polys])
-        poly_bbox = np.array([[p[:, 0].min(), p[:, 1].min(), p[:, 0].max(), p[:, 1].max()] for p in polys])
+    verts, poly_start = _polygons(obstacles)
+    if len(poly_start) > 1:
+        # Each vertex's successor in its polygon (the last one's is the polygon's first).
+        succ = np.arange(1, len(verts) + 1)
+        succ[poly_start[1:] - 1] = poly_start[:-1]
+        edges = np.hstack((verts, verts[succ]))
+        first = poly_start[:-1]
+        poly_bbox = np.hstack((np.minimum.reduceat(verts, first), np.maximum.reduceat(verts, first)))
         lo = verts.min(axis=0) - cell_size
         hi = verts.max(axis=0) + cell_size
     else:
-        verts = np.zeros((0, 2))
-        poly_start = np.zeros(1, dtype=np.int64)
         edges = np.zeros((0, 4))
         poly_bbox = np.zeros((0, 4))
         lo, hi = np.zeros(2), np.ones(2)
@@ -164,14 +182,13 @@ def build_model(
     body = np.array(
         [vehicle.rear_overhang, vehicle.length - vehicle.rear_overhang, 0.5 * vehicle.width, margin]
     )
-    reach = b if field_box is None else _meet(b, np.asarray(field_box, dtype=float))
-    clear, clear_grid = _clearance_field(edges, verts, poly_start, reach, polys) if clearance else (
-        np.zeros((0, 0)), np.zeros(3))  # fmt: skip
+    clear, clear_grid = _clearance_field(edges, verts, poly_start, b, field_box) if clearance else (
+        np.zeros((0, 0)), np.zeros(5))  # fmt: skip
     return CollisionModel(
-        edges=np.ascontiguousarray(edges),
-        verts=np.ascontiguousarray(verts),
+        edges=edges,
+        verts=verts,
         poly_start=poly_start,
-        poly_bbox=np.ascontiguousarray(poly_bbox),
+        poly_bbox=poly_bbox,
         grid=np.array([lo[0], lo[1], cell]),
         grid_shape=np.array(shape, dtype=np.int64),
         cell_edge_start=ces,
@@ -186,11 +203,6 @@ def build_model(
     )
 
 
-def _meet(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """The intersection of two (xmin, xmax, ymin, ymax) boxes (infinite sides allowed)."""
-    return np.array([max(a[0], b[0]), min(a[1], b[1]), max(a[2], b[2]), min(a[3], b[3])])
-
-
 #: Cell edge of the clearance field [m], and the most cells it may have.
 CLEAR_CELL = 0.1
 MAX_CLEAR_CELLS = 1 << 22
@@ -198,36 +210,103 @@ MAX_CLEAR_CELLS = 1 << 22
 CLEAR_PAD = 3.0
 #: Discs covering the body rectangle in the quick accept test.
 N_DISCS = 5
+#: Taken off the clearance of a turned field, per metre of the field's distance from the origin
+#: (at least 1 m): turning the obstacles and each query rounds by far less.
+TURN_SLACK = 1e-9
 
 
-def _clearance_field(edges, verts, poly_start, bounds, polys) -> tuple[np.ndarray, np.ndarray]:
-    """The conservative clearance grid of the quick accept test (module docstring), over the
-    obstacles plus ``CLEAR_PAD``, cut to ``bounds`` plus 1 m on each finite side."""
-    if len(polys) == 0:
-        return np.zeros((0, 0)), np.zeros(3)
+def _field_frame(bounds: np.ndarray, field_box) -> tuple[float, float, np.ndarray, np.ndarray]:
+    """The clearance grid's axes and where it may end: the cosine and sine of its x axis, and the
+    box (lo, hi corners in the grid's coordinates) around the places the body can reach plus 1 m.
+
+    The axes are the world's, unless ``field_box`` is a turned rectangle (four corners): then they
+    run along its sides, so that the grid covers little more than the rectangle.
+    """
+    box = None if field_box is None else np.asarray(field_box, dtype=float)
+    if box is None or box.shape == (4,):  # (xmin, xmax, ymin, ymax), or none
+        r = bounds if box is None else _meet(bounds, box)
+        return 1.0, 0.0, np.array([r[0] - 1.0, r[2] - 1.0]), np.array([r[1] + 1.0, r[3] + 1.0])
+    if box.shape != (4, 2) or not np.all(np.isfinite(box)):
+        raise ValueError(f"field_box: must be (xmin, xmax, ymin, ymax) or four finite corners, got {box!r}")
+    c, s = _side_axes(box[1] - box[0])
+    moved = _turn(box, c, s)
+    lo, hi = moved.min(axis=0) - 1.0, moved.max(axis=0) + 1.0
+    if s == 0.0:
+        lo = np.maximum(lo, [bounds[0] - 1.0, bounds[2] - 1.0])
+        hi = np.minimum(hi, [bounds[1] + 1.0, bounds[3] + 1.0])
+    elif np.all(np.isfinite(bounds)):
+        x0, x1, y0, y1 = bounds
+        corners = _turn(np.array([[x0, y0], [x1, y0], [x1, y1], [x0, y1]]), c, s)
+        lo = np.maximum(lo, corners.min(axis=0) - 1.0)
+        hi = np.minimum(hi, corners.max(axis=0) + 1.0)
+    return c, s, lo, hi
+
+
+def _side_axes(side: np.ndarray) -> tuple[float, float]:
+    """Cosine and sine of the direction of ``side`` turned by a multiple of 90 degrees into
+    [0, 90) degrees (any side of a rectangle gives the same grid); (1, 0) exactly for an
+    axis-aligned side."""
+    x, y = float(side[0]), float(side[1])
+    if x == 0.0 and y == 0.0:
+        raise ValueError("field_box: a side of zero length")
+    while not (x > 0.0 and y >= 0.0):
+        x, y = y, -x
+    if y == 0.0:
+        return 1.0, 0.0
+    n = math.hypot(x, y)
+    return x / n, y / n
+
+
+def _turn(points: np.ndarray, c: float, s: float) -> np.ndarray:
+    """Points (N, 2k: k points per row) in the coordinates of axes turned to (c, s)."""
+    x, y = points[:, 0::2], points[:, 1::2]
+    out = np.empty_like(points)
+    out[:, 0::2] = c * x + s * y
+    out[:, 1::2] = c * y - s * x
+    return out
+
+
+def _meet(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """The intersection of two (xmin, xmax, ymin, ymax) boxes (infinite sides allowed)."""
+    return np.array([max(a[0], b[0]), min(a[1], b[1]), max(a[2], b[2]), min(a[3], b[3])])
+
+
+def _clearance_field(edges, verts, poly_start, bounds, field_box) -> tuple[np.ndarray, np.ndarray]:
+    """The conservative clearance grid of the quick accept test (module docstring) and its
+    (x0, y0, cell, cos, sin): origin and cell in the grid's coordinates, and its axes.
+
+    The grid covers the obstacles plus ``CLEAR_PAD``, cut to where the body can reach plus 1 m
+    (:func:`_field_frame`); for a turned grid the obstacles are turned into its coordinates.
+    """
+    if len(poly_start) < 2:
+        return np.zeros((0, 0)), np.zeros(5)
+    c, s, lo_reach, hi_reach = _field_frame(bounds, field_box)
+    if s != 0.0:
+        edges, verts = _turn(edges, c, s), _turn(verts, c, s)
     lo = verts.min(axis=0) - CLEAR_PAD
     hi = verts.max(axis=0) + CLEAR_PAD
     # Only the region the car may enter matters.
-    lo = np.maximum(lo, [bounds[0] - 1.0, bounds[2] - 1.0])
-    hi = np.minimum(hi, [bounds[1] + 1.0, bounds[3] + 1.0])
+    lo = np.maximum(lo, lo_reach)
+    hi = np.minimum(hi, hi_reach)
     if np.any(hi <= lo):
-        return np.zeros((0, 0)), np.zeros(3)
+        return np.zeros((0, 0)), np.zeros(5)
     extent = hi - lo
     h = max(CLEAR_CELL, math.sqrt(extent[0] * extent[1] / MAX_CLEAR_CELLS))
     nx, ny = int(math.ceil(extent[0] / h)), int(math.ceil(extent[1] / h))
     occ = _occupancy(edges, verts, poly_start, lo[0], lo[1], h, nx, ny)
     # No occupied cell: every obstacle lies beyond the grid (handled by the edge term).
     sq = squared_distance_transform(occ) if occ.any() else None
-    clear = _clearance_from(sq, occ, h)
-    return np.ascontiguousarray(clear), np.array([lo[0], lo[1], h])
+    slack = 0.0 if s == 0.0 else TURN_SLACK * max(1.0, float(np.abs(lo).max()), float(np.abs(hi).max()))
+    clear = _clearance_from(sq, occ, h, slack)
+    return clear, np.array([lo[0], lo[1], h, c, s])
 
 
 @njit(cache=True)
-def _clearance_from(sq, occ: np.ndarray, h: float) -> np.ndarray:
+def _clearance_from(sq, occ: np.ndarray, h: float, slack: float) -> np.ndarray:
     """Per cell, the lower bound on the distance to any obstacle point: the distance between the
     cell centres less a cell diagonal, and at most the distance to the grid's edge less half a
-    diagonal (obstacles beyond the grid are at least that far); 0 in occupied cells. ``sq``
-    (squared distances in cells) is None when no cell is occupied."""
+    diagonal (obstacles beyond the grid are at least that far), less ``slack``; 0 in occupied
+    cells. ``sq`` (squared distances in cells) is None when no cell is occupied."""
     ny, nx = occ.shape
     clear = np.empty((ny, nx))
     diag, half_diag = math.sqrt(2.0) * h, h / math.sqrt(2.0)
@@ -239,7 +318,7 @@ def _clearance_from(sq, occ: np.ndarray, h: float) -> np.ndarray:
                 continue
             d = np.inf if sq is None else math.sqrt(sq[j, i]) * h - diag
             e = min(min(i + 0.5, nx - (i + 0.5)) * h, ey) - half_diag
-            clear[j, i] = max(min(d, e), 0.0)
+            clear[j, i] = max(min(d, e) - slack, 0.0)
     return clear
 
 
@@ -248,54 +327,50 @@ def squared_distance_transform(occ: np.ndarray) -> np.ndarray:
     """Squared Euclidean distance (in cells) from each cell centre to the nearest occupied one.
 
     Exact, in two passes (Felzenszwalb and Huttenlocher, "Distance transforms of sampled
-    functions", Theory of Computing 8, 2012): the distance along each row, then per column the
-    lower envelope of the parabolas (j - q)^2 + row_q. A few times faster than
-    ``scipy.ndimage.distance_transform_edt``, which also computes the nearest cell's indices.
+    functions", Theory of Computing 8, 2012): the distance along each column, swept row by row
+    (so both passes read memory in order), then per row the lower envelope of the parabolas
+    (i - q)^2 + col_q, compared in integers (no division). Where no cell is occupied every value
+    is (nx^2 + ny^2 + 1)^2. Several times faster than ``scipy.ndimage.distance_transform_edt``,
+    which also computes the nearest cell's indices.
     """
     ny, nx = occ.shape
-    big = float(nx * nx + ny * ny + 1)
-    row = np.empty((ny, nx))
-    for j in range(ny):
-        last = -1
-        for i in range(nx):
-            if occ[j, i]:
-                last = i
-            row[j, i] = big if last < 0 else float(i - last)
-        last = -1
-        for i in range(nx - 1, -1, -1):
-            if occ[j, i]:
-                last = i
-            if last >= 0 and last - i < row[j, i]:
-                row[j, i] = float(last - i)
-    out = np.empty((ny, nx))
-    v = np.empty(ny, dtype=np.int64)  # parabolas of the lower envelope
-    z = np.empty(ny + 1)  # where each starts
-    f = np.empty(ny)
+    far = nx + ny + 1  # beyond any distance along a column: none occupied
+    col = np.empty((ny, nx), dtype=np.int64)
     for i in range(nx):
+        col[0, i] = 0 if occ[0, i] else far
+    for j in range(1, ny):
+        for i in range(nx):
+            col[j, i] = 0 if occ[j, i] else col[j - 1, i] + 1
+    for j in range(ny - 2, -1, -1):
+        for i in range(nx):
+            col[j, i] = min(col[j, i], col[j + 1, i] + 1)
+    out = np.empty((ny, nx))
+    v = np.empty(nx + 1, dtype=np.int64)  # the envelope's parabolas: apex abscissa
+    w = np.empty(nx + 1, dtype=np.int64)  # and col^2 + abscissa^2
+    for j in range(ny):
         k = -1
-        for q in range(ny):
-            if row[q, i] >= big:
+        for q in range(nx):
+            g = col[j, q]
+            if g >= far:
                 continue
-            f[q] = row[q, i] * row[q, i]
-            while k >= 0:
-                sq = ((f[q] + q * q) - (f[v[k]] + v[k] * v[k])) / (2.0 * (q - v[k]))
-                if sq <= z[k]:
-                    k -= 1
-                else:
-                    break
+            wq = g * g + q * q
+            # Parabola q overtakes v[k] (at (wq - w[k]) / 2 (q - v[k])) no later than v[k] overtook
+            # v[k - 1]: v[k] is never lowest.
+            while k >= 1 and (wq - w[k]) * (v[k] - v[k - 1]) <= (w[k] - w[k - 1]) * (q - v[k]):
+                k -= 1
             k += 1
             v[k] = q
-            z[k] = -np.inf if k == 0 else ((f[q] + q * q) - (f[v[k - 1]] + v[k - 1] * v[k - 1])) / (
-                2.0 * (q - v[k - 1]))  # fmt: skip
+            w[k] = wq
         if k < 0:
-            out[:, i] = big * big
+            out[j, :] = float(nx * nx + ny * ny + 1) ** 2
             continue
-        z[k + 1] = np.inf
+        v[k + 1], w[k + 1] = v[k], w[k] + 1  # a sentinel nothing moves past
         m = 0
-        for q in range(ny):
-            while z[m + 1] < q:
+        for q in range(nx):
+            while w[m + 1] - w[m] < 2 * q * (v[m + 1] - v[m]):
                 m += 1
-            out[q, i] = (q - v[m]) * (q - v[m]) + f[v[m]]
+            d = q - v[m]
+            out[j, q] = float(d * d + w[m] - v[m] * v[m])
     return out
 
 
@@ -346,16 +421,42 @@ def _occupancy(edges, verts, poly_start, x0, y0, h, nx, ny) -> np.ndarray:
                     xc[n] = verts[i, 0] + (py - yi) * (verts[k, 0] - verts[i, 0]) / (yk - yi)
                     n += 1
                 k = i
-            row = np.sort(xc[:n])
+            _sort_small(xc, n)
             # A centre px is inside when an odd number of crossings lie beyond it (px < xc).
             for m in range(0, n - 1, 2):
-                lo_i = max(0, int(math.ceil((row[n - 2 - m] - x0) / h - 0.5)) - 1)
-                hi_i = min(nx - 1, int(math.floor((row[n - 1 - m] - x0) / h - 0.5)) + 1)
-                for i in range(lo_i, hi_i + 1):
-                    cx = x0 + (i + 0.5) * h
-                    if row[n - 2 - m] <= cx < row[n - 1 - m]:
-                        occ[j, i] = True
+                _fill_span(occ[j], xc[n - 2 - m], xc[n - 1 - m], x0, h)
     return occ
+
+
+@njit(cache=True)
+def _sort_small(xs: np.ndarray, n: int) -> None:
+    """Sort ``xs[:n]`` in place (insertion sort: a row crosses a polygon a few times; no allocation)."""
+    for a in range(1, n):
+        key = xs[a]
+        b = a - 1
+        while b >= 0 and xs[b] > key:
+            xs[b + 1] = xs[b]
+            b -= 1
+        xs[b + 1] = key
+
+
+@njit(cache=True)
+def _fill_span(row: np.ndarray, lo: float, hi: float, x0: float, h: float) -> None:
+    """Mark the cells of ``row`` whose centre x0 + (i + 1/2) h lies in [lo, hi). Only the two
+    cells at each end of the candidate range need the test: those between are a cell or more
+    inside, where rounding cannot matter."""
+    nx = row.shape[0]
+    lo_i = max(0, int(math.ceil((lo - x0) / h - 0.5)) - 1)
+    hi_i = min(nx - 1, int(math.floor((hi - x0) / h - 0.5)) + 1)
+    mid0, mid1 = lo_i + 2, hi_i - 2
+    for i in range(lo_i, min(mid0, hi_i + 1)):
+        if lo <= x0 + (i + 0.5) * h < hi:
+            row[i] = True
+    if mid1 >= mid0:
+        row[mid0:mid1 + 1] = True
+    for i in range(max(mid0, mid1 + 1), hi_i + 1):
+        if lo <= x0 + (i + 0.5) * h < hi:
+            row[i] = True
 
 
 @njit(cache=True)
@@ -381,12 +482,16 @@ def _quick_free(
     length = front + rear
     piece = length / N_DISCS
     r = math.sqrt((0.5 * piece) ** 2 + b * b) + sweep
-    x0, y0, h = model.clear_grid[0], model.clear_grid[1], model.clear_grid[2]
+    g = model.clear_grid
+    x0, y0, h, gc, gs = g[0], g[1], g[2], g[3], g[4]
+    # The pose in the grid's (turned) coordinates; for unturned axes (1, 0) the same numbers.
+    u, v = gc * x + gs * y, gc * y - gs * x
+    cu, su = gc * c + gs * s, gc * s - gs * c
     ny, nx = clear.shape
     for k in range(N_DISCS):
         t = -rear + (k + 0.5) * piece
-        i = int(math.floor((x + c * t - x0) / h))
-        j = int(math.floor((y + s * t - y0) / h))
+        i = int(math.floor((u + cu * t - x0) / h))
+        j = int(math.floor((v + su * t - y0) / h))
         if i < 0 or i >= nx or j < 0 or j >= ny or clear[j, i] <= r:
             return False
     return True

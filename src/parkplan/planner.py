@@ -147,7 +147,7 @@ class ParkingPlanner:
         self.slot: SlotClass | None = classify(local) if s.method == "model" else None
         self.checker = checker if _fits(checker, local, s) else CollisionChecker(
             local.obstacles, v, local.bounds, s.safety_margin, s.collision_resolution,
-            field_box=_box_of(local.meta.get("bounds_box")),
+            field_box=local.meta.get("bounds_box"),
         )
         self.invalid: tuple[Status, str] | None = None
         self.target: TargetTree | None = None
