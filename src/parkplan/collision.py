@@ -63,14 +63,50 @@ class CollisionModel(NamedTuple):
     clear_grid: np.ndarray  # (5,) origin x, origin y, cell size of ``clear``; cos, sin of its x axis
 
 
-def _cell_lists(boxes: np.ndarray, origin: np.ndarray, cell: float, shape: tuple[int, int]):
+@njit(cache=True)
+def _broad_phase(verts: np.ndarray, poly_start: np.ndarray, cell_size: float):
+    """Edges (E, 4), polygon boxes (M, 4), and the broad-phase grid: origin and cell (3,), shape
+    (2,), and the CSR lists of the edges and of the polygons whose boxes overlap each cell."""
+    m = poly_start.shape[0] - 1
+    edges = np.empty((verts.shape[0], 4))
+    poly_bbox = np.empty((m, 4))
+    for p in range(m):
+        a, b = poly_start[p], poly_start[p + 1]
+        for k in range(a, b):
+            n = k + 1 if k + 1 < b else a  # the last vertex's successor is the first
+            edges[k, 0], edges[k, 1] = verts[k, 0], verts[k, 1]
+            edges[k, 2], edges[k, 3] = verts[n, 0], verts[n, 1]
+        poly_bbox[p, 0], poly_bbox[p, 1] = verts[a:b, 0].min(), verts[a:b, 1].min()
+        poly_bbox[p, 2], poly_bbox[p, 3] = verts[a:b, 0].max(), verts[a:b, 1].max()
+    if m > 0:
+        lo_x, lo_y = verts[:, 0].min() - cell_size, verts[:, 1].min() - cell_size
+        hi_x, hi_y = verts[:, 0].max() + cell_size, verts[:, 1].max() + cell_size
+    else:
+        lo_x, lo_y, hi_x, hi_y = 0.0, 0.0, 1.0, 1.0
+    ex, ey = hi_x - lo_x, hi_y - lo_y
+    cell = max(cell_size, math.sqrt(ex * ey / MAX_GRID_CELLS))
+    nx, ny = max(1, int(math.ceil(ex / cell))), max(1, int(math.ceil(ey / cell)))
+    edge_boxes = np.empty_like(edges)
+    for k in range(edges.shape[0]):
+        edge_boxes[k, 0], edge_boxes[k, 1] = min(edges[k, 0], edges[k, 2]), min(edges[k, 1], edges[k, 3])
+        edge_boxes[k, 2], edge_boxes[k, 3] = max(edges[k, 0], edges[k, 2]), max(edges[k, 1], edges[k, 3])
+    ces, ce = _cell_lists(edge_boxes, lo_x, lo_y, cell, nx, ny)
+    cps, cp = _cell_lists(poly_bbox, lo_x, lo_y, cell, nx, ny)
+    grid = np.array([lo_x, lo_y, cell])
+    return edges, poly_bbox, grid, np.array([nx, ny], dtype=np.int64), ces, ce, cps, cp
+
+
+@njit(cache=True)
+def _cell_lists(boxes: np.ndarray, x0: float, y0: float, cell: float, nx: int, ny: int):
     """CSR lists of the items whose boxes (K, 4: xmin, ymin, xmax, ymax) overlap each cell."""
-    nx, ny = shape
-    boxes = np.asarray(boxes, dtype=float).reshape(-1, 4)
-    i0 = np.maximum(0, np.floor((boxes[:, 0] - origin[0]) / cell)).astype(np.int64)
-    i1 = np.minimum(nx - 1, np.floor((boxes[:, 2] - origin[0]) / cell)).astype(np.int64)
-    j0 = np.maximum(0, np.floor((boxes[:, 1] - origin[1]) / cell)).astype(np.int64)
-    j1 = np.minimum(ny - 1, np.floor((boxes[:, 3] - origin[1]) / cell)).astype(np.int64)
+    k = boxes.shape[0]
+    i0, i1 = np.empty(k, dtype=np.int64), np.empty(k, dtype=np.int64)
+    j0, j1 = np.empty(k, dtype=np.int64), np.empty(k, dtype=np.int64)
+    for n in range(k):
+        i0[n] = max(0, int(math.floor((boxes[n, 0] - x0) / cell)))
+        i1[n] = min(nx - 1, int(math.floor((boxes[n, 2] - x0) / cell)))
+        j0[n] = max(0, int(math.floor((boxes[n, 1] - y0) / cell)))
+        j1[n] = min(ny - 1, int(math.floor((boxes[n, 3] - y0) / cell)))
     return _fill_cells(i0, i1, j0, j1, nx, ny)
 
 
@@ -152,32 +188,7 @@ def build_model(
     if not margin >= 0:
         raise ValueError(f"margin: must be non-negative, got {margin!r}")
     verts, poly_start = _polygons(obstacles)
-    if len(poly_start) > 1:
-        # Each vertex's successor in its polygon (the last one's is the polygon's first).
-        succ = np.arange(1, len(verts) + 1)
-        succ[poly_start[1:] - 1] = poly_start[:-1]
-        edges = np.hstack((verts, verts[succ]))
-        first = poly_start[:-1]
-        poly_bbox = np.hstack((np.minimum.reduceat(verts, first), np.maximum.reduceat(verts, first)))
-        lo = verts.min(axis=0) - cell_size
-        hi = verts.max(axis=0) + cell_size
-    else:
-        edges = np.zeros((0, 4))
-        poly_bbox = np.zeros((0, 4))
-        lo, hi = np.zeros(2), np.ones(2)
-    extent = hi - lo
-    cell = float(max(cell_size, math.sqrt(extent[0] * extent[1] / MAX_GRID_CELLS)))
-    shape = (max(1, int(math.ceil(extent[0] / cell))), max(1, int(math.ceil(extent[1] / cell))))
-    edge_boxes = np.column_stack(
-        (
-            np.minimum(edges[:, 0], edges[:, 2]),
-            np.minimum(edges[:, 1], edges[:, 3]),
-            np.maximum(edges[:, 0], edges[:, 2]),
-            np.maximum(edges[:, 1], edges[:, 3]),
-        )
-    )
-    ces, ce = _cell_lists(edge_boxes, lo, cell, shape)
-    cps, cp = _cell_lists(poly_bbox, lo, cell, shape)
+    edges, poly_bbox, grid, grid_shape, ces, ce, cps, cp = _broad_phase(verts, poly_start, float(cell_size))
     b = np.array([-np.inf, np.inf, -np.inf, np.inf]) if bounds is None else np.asarray(bounds, dtype=float)
     body = np.array(
         [vehicle.rear_overhang, vehicle.length - vehicle.rear_overhang, 0.5 * vehicle.width, margin]
@@ -189,8 +200,8 @@ def build_model(
         verts=verts,
         poly_start=poly_start,
         poly_bbox=poly_bbox,
-        grid=np.array([lo[0], lo[1], cell]),
-        grid_shape=np.array(shape, dtype=np.int64),
+        grid=grid,
+        grid_shape=grid_shape,
         cell_edge_start=ces,
         cell_edges=ce,
         cell_poly_start=cps,
@@ -229,14 +240,14 @@ def _field_frame(bounds: np.ndarray, field_box) -> tuple[float, float, np.ndarra
     if box.shape != (4, 2) or not np.all(np.isfinite(box)):
         raise ValueError(f"field_box: must be (xmin, xmax, ymin, ymax) or four finite corners, got {box!r}")
     c, s = _side_axes(box[1] - box[0])
-    moved = _turn(box, c, s)
+    moved = _turn_rows(box, c, s)
     lo, hi = moved.min(axis=0) - 1.0, moved.max(axis=0) + 1.0
     if s == 0.0:
         lo = np.maximum(lo, [bounds[0] - 1.0, bounds[2] - 1.0])
         hi = np.minimum(hi, [bounds[1] + 1.0, bounds[3] + 1.0])
     elif np.all(np.isfinite(bounds)):
         x0, x1, y0, y1 = bounds
-        corners = _turn(np.array([[x0, y0], [x1, y0], [x1, y1], [x0, y1]]), c, s)
+        corners = _turn_rows(np.array([[x0, y0], [x1, y0], [x1, y1], [x0, y1]]), c, s)
         lo = np.maximum(lo, corners.min(axis=0) - 1.0)
         hi = np.minimum(hi, corners.max(axis=0) + 1.0)
     return c, s, lo, hi
@@ -257,15 +268,6 @@ def _side_axes(side: np.ndarray) -> tuple[float, float]:
     return x / n, y / n
 
 
-def _turn(points: np.ndarray, c: float, s: float) -> np.ndarray:
-    """Points (N, 2k: k points per row) in the coordinates of axes turned to (c, s)."""
-    x, y = points[:, 0::2], points[:, 1::2]
-    out = np.empty_like(points)
-    out[:, 0::2] = c * x + s * y
-    out[:, 1::2] = c * y - s * x
-    return out
-
-
 def _meet(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """The intersection of two (xmin, xmax, ymin, ymax) boxes (infinite sides allowed)."""
     return np.array([max(a[0], b[0]), min(a[1], b[1]), max(a[2], b[2]), min(a[3], b[3])])
@@ -280,25 +282,43 @@ def _clearance_field(edges, verts, poly_start, bounds, field_box) -> tuple[np.nd
     """
     if len(poly_start) < 2:
         return np.zeros((0, 0)), np.zeros(5)
-    c, s, lo_reach, hi_reach = _field_frame(bounds, field_box)
+    c, s, lo, hi = _field_frame(bounds, field_box)
+    return _field_grid(edges, verts, poly_start, c, s, lo[0], lo[1], hi[0], hi[1])
+
+
+@njit(cache=True)
+def _field_grid(edges, verts, poly_start, c, s, lo_x, lo_y, hi_x, hi_y):
+    """:func:`_clearance_field` given the grid's axes and the box (grid coordinates) it may cover."""
     if s != 0.0:
-        edges, verts = _turn(edges, c, s), _turn(verts, c, s)
-    lo = verts.min(axis=0) - CLEAR_PAD
-    hi = verts.max(axis=0) + CLEAR_PAD
+        edges, verts = _turn_rows(edges, c, s), _turn_rows(verts, c, s)
     # Only the region the car may enter matters.
-    lo = np.maximum(lo, lo_reach)
-    hi = np.minimum(hi, hi_reach)
-    if np.any(hi <= lo):
+    lo_x = max(verts[:, 0].min() - CLEAR_PAD, lo_x)
+    lo_y = max(verts[:, 1].min() - CLEAR_PAD, lo_y)
+    hi_x = min(verts[:, 0].max() + CLEAR_PAD, hi_x)
+    hi_y = min(verts[:, 1].max() + CLEAR_PAD, hi_y)
+    if hi_x <= lo_x or hi_y <= lo_y:
         return np.zeros((0, 0)), np.zeros(5)
-    extent = hi - lo
-    h = max(CLEAR_CELL, math.sqrt(extent[0] * extent[1] / MAX_CLEAR_CELLS))
-    nx, ny = int(math.ceil(extent[0] / h)), int(math.ceil(extent[1] / h))
-    occ = _occupancy(edges, verts, poly_start, lo[0], lo[1], h, nx, ny)
-    # No occupied cell: every obstacle lies beyond the grid (handled by the edge term).
-    sq = squared_distance_transform(occ) if occ.any() else None
-    slack = 0.0 if s == 0.0 else TURN_SLACK * max(1.0, float(np.abs(lo).max()), float(np.abs(hi).max()))
-    clear = _clearance_from(sq, occ, h, slack)
-    return clear, np.array([lo[0], lo[1], h, c, s])
+    ex, ey = hi_x - lo_x, hi_y - lo_y
+    h = max(CLEAR_CELL, math.sqrt(ex * ey / MAX_CLEAR_CELLS))
+    nx, ny = int(math.ceil(ex / h)), int(math.ceil(ey / h))
+    occ = _occupancy(edges, verts, poly_start, lo_x, lo_y, h, nx, ny)
+    slack = 0.0 if s == 0.0 else TURN_SLACK * max(1.0, abs(lo_x), abs(lo_y), abs(hi_x), abs(hi_y))
+    if occ.any():
+        clear = _clearance_from(squared_distance_transform(occ), occ, h, slack)
+    else:  # every obstacle lies beyond the grid (handled by the edge term)
+        clear = _clearance_from(None, occ, h, slack)
+    return clear, np.array([lo_x, lo_y, h, c, s])
+
+
+@njit(cache=True)
+def _turn_rows(points: np.ndarray, c: float, s: float) -> np.ndarray:
+    """Points (N, 2k: k points per row) in the coordinates of axes turned to (c, s)."""
+    out = np.empty_like(points)
+    for n in range(points.shape[0]):
+        for k in range(0, points.shape[1], 2):
+            x, y = points[n, k], points[n, k + 1]
+            out[n, k], out[n, k + 1] = c * x + s * y, c * y - s * x
+    return out
 
 
 @njit(cache=True)
@@ -329,9 +349,10 @@ def squared_distance_transform(occ: np.ndarray) -> np.ndarray:
     Exact, in two passes (Felzenszwalb and Huttenlocher, "Distance transforms of sampled
     functions", Theory of Computing 8, 2012): the distance along each column, swept row by row
     (so both passes read memory in order), then per row the lower envelope of the parabolas
-    (i - q)^2 + col_q, compared in integers (no division). Where no cell is occupied every value
-    is (nx^2 + ny^2 + 1)^2. Several times faster than ``scipy.ndimage.distance_transform_edt``,
-    which also computes the nearest cell's indices.
+    (i - q)^2 + col_q, compared in integers (no division), leaving out the parabolas inside runs
+    of occupied cells (a run's ends are nearer to any cell beyond it). Where no cell is occupied
+    every value is (nx^2 + ny^2 + 1)^2. Several times faster than
+    ``scipy.ndimage.distance_transform_edt``, which also computes the nearest cell's indices.
     """
     ny, nx = occ.shape
     far = nx + ny + 1  # beyond any distance along a column: none occupied
@@ -349,10 +370,11 @@ def squared_distance_transform(occ: np.ndarray) -> np.ndarray:
     w = np.empty(nx + 1, dtype=np.int64)  # and col^2 + abscissa^2
     for j in range(ny):
         k = -1
+        cj = col[j]
         for q in range(nx):
-            g = col[j, q]
-            if g >= far:
-                continue
+            g = cj[q]
+            if g >= far or (g == 0 and 0 < q < nx - 1 and cj[q - 1] == 0 and cj[q + 1] == 0):
+                continue  # inside a run of occupied cells only the run's ends matter (beyond it)
             wq = g * g + q * q
             # Parabola q overtakes v[k] (at (wq - w[k]) / 2 (q - v[k])) no later than v[k] overtook
             # v[k - 1]: v[k] is never lowest.
@@ -367,6 +389,9 @@ def squared_distance_transform(occ: np.ndarray) -> np.ndarray:
         v[k + 1], w[k + 1] = v[k], w[k] + 1  # a sentinel nothing moves past
         m = 0
         for q in range(nx):
+            if cj[q] <= 1:  # occupied, or next to an occupied cell: no envelope needed
+                out[j, q] = float(cj[q])
+                continue
             while w[m + 1] - w[m] < 2 * q * (v[m + 1] - v[m]):
                 m += 1
             d = q - v[m]
