@@ -1,7 +1,8 @@
 """Micro-benchmarks of parkplan's hot functions: calls per second, warm (numba compiled).
 
 Run: ``python benchmarks/micro.py`` (prints one line per function). Inputs are seeded poses over
-the built-in perpendicular lot, so about a third of them are in collision.
+the built-in perpendicular lot, so about a third of them are in collision; the checker lines build
+the echelon lot's collision model as the planner (goal frame) and Hybrid A* (world frame) do.
 """
 
 from __future__ import annotations
@@ -13,7 +14,8 @@ import numpy as np
 from numba import njit
 
 from parkplan.collision import CollisionChecker, motion_free, pose_free
-from parkplan.lots import perpendicular_lot
+from parkplan.frames import express_in
+from parkplan.lots import echelon_lot, perpendicular_lot
 from parkplan.planner import PlannerSettings, plan
 from parkplan.pursuit import motions, point_pursuit
 from parkplan.target_tree import build_tree
@@ -75,6 +77,18 @@ def main() -> None:
     }
     for name, rate in rates.items():
         print(f"{name:20s} {rate:12,.0f} calls/s")
+    # The echelon goal frame turns the bounds into walls: the planner's checker, field in the box's frame.
+    ech = echelon_lot()
+    local = express_in(ech, ech.goal.copy())
+    for name, args, box in (("goal frame", (local.obstacles, local.bounds), local.meta["bounds_box"]),
+                            ("world", (ech.obstacles, ech.bounds), None)):  # fmt: skip
+        CollisionChecker(args[0], ech.vehicle, args[1], field_box=box)
+        best = math.inf
+        for _ in range(50):
+            t = time.perf_counter()
+            CollisionChecker(args[0], ech.vehicle, args[1], field_box=box)
+            best = min(best, time.perf_counter() - t)
+        print(f"{'checker ech. ' + name:20s} {1 / best:12,.0f} calls/s")
     t = time.perf_counter()
     for _ in range(5):
         build_tree("perpendicular", model, sc.vehicle, sc.goal)

@@ -139,14 +139,24 @@ def _polygons(obstacles: Sequence[np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
     counts = np.array([len(p) for p in polys], dtype=np.int64)
     if not counts.all():
         raise ValueError(f"obstacle {int(np.argmin(counts))}: a polygon needs at least one vertex")
-    verts = np.concatenate(polys)
-    end = np.cumsum(counts)
-    closed = (counts > 3) & np.all(verts[end - counts] == verts[end - 1], axis=1)
-    if closed.any():
-        keep = np.ones(len(verts), dtype=np.bool_)
-        keep[end[closed] - 1] = False
-        verts, counts = verts[keep], counts - closed
-    return verts, np.concatenate(([0], np.cumsum(counts))).astype(np.int64)
+    return _open_rings(np.concatenate(polys), counts)
+
+
+@njit(cache=True)
+def _open_rings(verts: np.ndarray, counts: np.ndarray):
+    """:func:`_polygons` for the vertices of every polygon in a row and their counts."""
+    out = np.empty_like(verts)
+    start = np.zeros(counts.shape[0] + 1, dtype=np.int64)
+    a = 0
+    for p in range(counts.shape[0]):
+        k = counts[p]
+        last = a + k - 1
+        if k > 3 and verts[a, 0] == verts[last, 0] and verts[a, 1] == verts[last, 1]:
+            k -= 1
+        out[start[p]:start[p] + k] = verts[a:a + k]
+        start[p + 1] = start[p] + k
+        a += counts[p]
+    return out[:start[-1]], start
 
 
 def build_model(
@@ -226,7 +236,7 @@ N_DISCS = 5
 TURN_SLACK = 1e-9
 
 
-def _field_frame(bounds: np.ndarray, field_box) -> tuple[float, float, np.ndarray, np.ndarray]:
+def _field_frame(bounds: np.ndarray, field_box) -> tuple[float, float, tuple, tuple]:
     """The clearance grid's axes and where it may end: the cosine and sine of its x axis, and the
     box (lo, hi corners in the grid's coordinates) around the places the body can reach plus 1 m.
 
@@ -236,21 +246,26 @@ def _field_frame(bounds: np.ndarray, field_box) -> tuple[float, float, np.ndarra
     box = None if field_box is None else np.asarray(field_box, dtype=float)
     if box is None or box.shape == (4,):  # (xmin, xmax, ymin, ymax), or none
         r = bounds if box is None else _meet(bounds, box)
-        return 1.0, 0.0, np.array([r[0] - 1.0, r[2] - 1.0]), np.array([r[1] + 1.0, r[3] + 1.0])
+        return 1.0, 0.0, (r[0] - 1.0, r[2] - 1.0), (r[1] + 1.0, r[3] + 1.0)
     if box.shape != (4, 2) or not np.all(np.isfinite(box)):
         raise ValueError(f"field_box: must be (xmin, xmax, ymin, ymax) or four finite corners, got {box!r}")
     c, s = _side_axes(box[1] - box[0])
-    moved = _turn_rows(box, c, s)
-    lo, hi = moved.min(axis=0) - 1.0, moved.max(axis=0) + 1.0
-    if s == 0.0:
-        lo = np.maximum(lo, [bounds[0] - 1.0, bounds[2] - 1.0])
-        hi = np.minimum(hi, [bounds[1] + 1.0, bounds[3] + 1.0])
-    elif np.all(np.isfinite(bounds)):
-        x0, x1, y0, y1 = bounds
-        corners = _turn_rows(np.array([[x0, y0], [x1, y0], [x1, y1], [x0, y1]]), c, s)
-        lo = np.maximum(lo, corners.min(axis=0) - 1.0)
-        hi = np.minimum(hi, corners.max(axis=0) + 1.0)
-    return c, s, lo, hi
+    lo, hi = _turned_hull(box.tolist(), c, s)
+    x0, x1, y0, y1 = bounds.tolist()
+    if s == 0.0:  # upright: the bounds cut it side by side
+        blo, bhi = (x0 - 1.0, y0 - 1.0), (x1 + 1.0, y1 + 1.0)
+    elif math.isfinite(x0 + x1 + y0 + y1):
+        blo, bhi = _turned_hull([[x0, y0], [x1, y0], [x1, y1], [x0, y1]], c, s)
+    else:
+        return c, s, lo, hi
+    return c, s, (max(lo[0], blo[0]), max(lo[1], blo[1])), (min(hi[0], bhi[0]), min(hi[1], bhi[1]))
+
+
+def _turned_hull(points: list, c: float, s: float) -> tuple[tuple, tuple]:
+    """The box, in the coordinates of axes turned to (c, s), around the points plus 1 m."""
+    us = [c * x + s * y for x, y in points]
+    vs = [c * y - s * x for x, y in points]
+    return (min(us) - 1.0, min(vs) - 1.0), (max(us) + 1.0, max(vs) + 1.0)
 
 
 def _side_axes(side: np.ndarray) -> tuple[float, float]:
@@ -304,9 +319,9 @@ def _field_grid(edges, verts, poly_start, c, s, lo_x, lo_y, hi_x, hi_y):
     occ = _occupancy(edges, verts, poly_start, lo_x, lo_y, h, nx, ny)
     slack = 0.0 if s == 0.0 else TURN_SLACK * max(1.0, abs(lo_x), abs(lo_y), abs(hi_x), abs(hi_y))
     if occ.any():
-        clear = _clearance_from(squared_distance_transform(occ), occ, h, slack)
+        clear = _clearance_from(squared_distance_transform(occ), ny, nx, h, slack)
     else:  # every obstacle lies beyond the grid (handled by the edge term)
-        clear = _clearance_from(None, occ, h, slack)
+        clear = _clearance_from(None, ny, nx, h, slack)
     return clear, np.array([lo_x, lo_y, h, c, s])
 
 
@@ -322,20 +337,17 @@ def _turn_rows(points: np.ndarray, c: float, s: float) -> np.ndarray:
 
 
 @njit(cache=True)
-def _clearance_from(sq, occ: np.ndarray, h: float, slack: float) -> np.ndarray:
+def _clearance_from(sq, ny: int, nx: int, h: float, slack: float) -> np.ndarray:
     """Per cell, the lower bound on the distance to any obstacle point: the distance between the
     cell centres less a cell diagonal, and at most the distance to the grid's edge less half a
-    diagonal (obstacles beyond the grid are at least that far), less ``slack``; 0 in occupied
-    cells. ``sq`` (squared distances in cells) is None when no cell is occupied."""
-    ny, nx = occ.shape
+    diagonal (obstacles beyond the grid are at least that far), less ``slack``. ``sq`` holds the
+    squared distances in cells (0 in an occupied cell, whose clearance is then 0), or is None when
+    no cell is occupied."""
     clear = np.empty((ny, nx))
     diag, half_diag = math.sqrt(2.0) * h, h / math.sqrt(2.0)
     for j in range(ny):
         ey = min(j + 0.5, ny - (j + 0.5)) * h
         for i in range(nx):
-            if occ[j, i]:
-                clear[j, i] = 0.0
-                continue
             d = np.inf if sq is None else math.sqrt(sq[j, i]) * h - diag
             e = min(min(i + 0.5, nx - (i + 0.5)) * h, ey) - half_diag
             clear[j, i] = max(min(d, e) - slack, 0.0)
