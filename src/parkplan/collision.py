@@ -16,7 +16,8 @@ rectangle is covered by five discs along its axis, and if every disc centre's cl
 the disc radius the rectangle is free. The bound is conservative (cells touched by an obstacle
 count as occupied; the Euclidean distance transform of the occupancy is reduced by one cell
 diagonal and by the distance to the edge of the grid), so the quick test never calls a colliding
-pose free; otherwise the exact test decides.
+pose free; otherwise the exact test decides. The grid may be turned, to lie along the sides of a
+turned bounds box (walls after a change of frame): a query is then turned into the grid's axes.
 
 Motions. :func:`motion_free` covers the whole swept footprint of one arc. It samples the arc so
 that no point of the body moves more than ``resolution`` metres between samples, and tests each
@@ -41,6 +42,8 @@ from parkplan.vehicle import Vehicle, arc_step
 
 #: Upper bound on broad-phase grid cells; beyond it the cells are made larger.
 MAX_GRID_CELLS = 1 << 18
+#: Where the body can be: (xmin, xmax, ymin, ymax), or the corners (4, 2) of a rectangle at any angle.
+FieldBox = tuple[float, float, float, float] | Sequence[Sequence[float]] | np.ndarray
 
 
 class CollisionModel(NamedTuple):
@@ -153,10 +156,10 @@ def _open_rings(verts: np.ndarray, counts: np.ndarray):
         last = a + k - 1
         if k > 3 and verts[a, 0] == verts[last, 0] and verts[a, 1] == verts[last, 1]:
             k -= 1
-        out[start[p]:start[p] + k] = verts[a:a + k]
+        out[start[p] : start[p] + k] = verts[a : a + k]
         start[p + 1] = start[p] + k
         a += counts[p]
-    return out[:start[-1]], start
+    return out[: start[-1]], start
 
 
 def build_model(
@@ -167,7 +170,7 @@ def build_model(
     resolution: float = 0.05,
     cell_size: float = 1.0,
     clearance: bool = True,
-    field_box: tuple[float, float, float, float] | None = None,
+    field_box: FieldBox | None = None,
 ) -> CollisionModel:
     """Build the arrays of a :class:`CollisionModel`.
 
@@ -188,10 +191,13 @@ def build_model(
     clearance : bool
         Build the clearance field of the quick accept test (a few ms; worth it for a search, not
         for a one-off check of a few poses). Without it every query takes the exact test.
-    field_box : (xmin, xmax, ymin, ymax), optional
-        Where the body can be (for example a bounds box turned into walls by a change of frame):
-        the clearance field covers only this box plus 1 m, as it does ``bounds``. Queries outside
-        the field take the exact test, so the box changes only speed, never an answer.
+    field_box : (xmin, xmax, ymin, ymax) or (4, 2) corners, optional
+        Where the body can be (for example a bounds box turned into walls by a change of frame,
+        given by its corners as in ``meta["bounds_box"]``): the clearance field covers only this
+        box plus 1 m, as it does ``bounds``. The grid of a turned rectangle's field is laid along
+        its sides (each query is turned into it), so it holds little more than the rectangle.
+        Queries outside the field take the exact test, so the box changes only speed, never an
+        answer.
     """
     if not resolution > 0:
         raise ValueError(f"resolution: must be positive, got {resolution!r}")
@@ -236,7 +242,7 @@ N_DISCS = 5
 TURN_SLACK = 1e-9
 
 
-def _field_frame(bounds: np.ndarray, field_box) -> tuple[float, float, tuple, tuple]:
+def _field_frame(bounds: np.ndarray, field_box: FieldBox | None) -> tuple[float, float, tuple, tuple]:
     """The clearance grid's axes and where it may end: the cosine and sine of its x axis, and the
     box (lo, hi corners in the grid's coordinates) around the places the body can reach plus 1 m.
 
@@ -288,7 +294,7 @@ def _meet(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return np.array([max(a[0], b[0]), min(a[1], b[1]), max(a[2], b[2]), min(a[3], b[3])])
 
 
-def _clearance_field(edges, verts, poly_start, bounds, field_box) -> tuple[np.ndarray, np.ndarray]:
+def _clearance_field(edges, verts, poly_start, bounds, field_box: FieldBox | None):
     """The conservative clearance grid of the quick accept test (module docstring) and its
     (x0, y0, cell, cos, sin): origin and cell in the grid's coordinates, and its axes.
 
@@ -490,7 +496,7 @@ def _fill_span(row: np.ndarray, lo: float, hi: float, x0: float, h: float) -> No
         if lo <= x0 + (i + 0.5) * h < hi:
             row[i] = True
     if mid1 >= mid0:
-        row[mid0:mid1 + 1] = True
+        row[mid0 : mid1 + 1] = True
     for i in range(max(mid0, mid1 + 1), hi_i + 1):
         if lo <= x0 + (i + 0.5) * h < hi:
             row[i] = True
@@ -789,7 +795,7 @@ class CollisionChecker:
         Swept-motion resolution [m] (see module docstring).
     clearance : bool
         Build the quick accept's clearance field (see :func:`build_model`).
-    field_box : (xmin, xmax, ymin, ymax), optional
+    field_box : (xmin, xmax, ymin, ymax) or (4, 2) corners, optional
         Where the body can be; limits the clearance field (see :func:`build_model`).
 
     Examples
@@ -812,7 +818,7 @@ class CollisionChecker:
         margin: float = 0.0,
         resolution: float = 0.05,
         clearance: bool = True,
-        field_box: tuple[float, float, float, float] | None = None,
+        field_box: FieldBox | None = None,
     ) -> None:
         self.vehicle = vehicle
         self.model = build_model(obstacles, vehicle, bounds, margin, resolution, clearance=clearance,
