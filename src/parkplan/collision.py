@@ -38,6 +38,7 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
+from parkplan.borrowed import borrowed
 from parkplan.vehicle import Vehicle, arc_step
 
 #: Upper bound on broad-phase grid cells; beyond it the cells are made larger.
@@ -770,6 +771,7 @@ def motion_free(
 
 @njit(cache=True)
 def _poses_free(model: CollisionModel, poses: np.ndarray) -> np.ndarray:
+    model = borrowed(model)  # read-only: no reference counting per pose (borrowed.py)
     out = np.empty(poses.shape[0], dtype=np.bool_)
     for i in range(poses.shape[0]):
         out[i] = pose_free(model, poses[i, 0], poses[i, 1], poses[i, 2])

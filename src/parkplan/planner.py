@@ -242,14 +242,6 @@ def _fits(checker: CollisionChecker | None, local: Scenario, s: PlannerSettings)
     )  # fmt: skip
 
 
-def _box_of(corners) -> tuple[float, float, float, float] | None:
-    """The axis-aligned box around a rotated bounds box's corners (walls in this frame), if any."""
-    if corners is None:
-        return None
-    c = np.asarray(corners, dtype=float)
-    return float(c[:, 0].min()), float(c[:, 0].max()), float(c[:, 1].min()), float(c[:, 1].max())
-
-
 def _tree_to_frame(tree: TargetTree, frame: np.ndarray) -> TargetTree:
     """The target tree with every pose mapped out of ``frame`` (for plots and results)."""
     if not tree.lines:
