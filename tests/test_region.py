@@ -185,3 +185,16 @@ def test_long_route_field_is_scipys() -> None:
     goal = int(np.argmin(guide.field))
     assert np.array_equal(_scipy_field(passable, guide.nx, guide.ny, guide.cell, goal), guide.field)
     assert np.array_equal(_route_field(passable, guide.nx, guide.ny, guide.cell, goal), guide.field)
+
+
+def test_box_samples_map_bit_for_bit_as_poses_to() -> None:
+    """The compiled box-to-planning map gives exactly what mapping with poses_to gives."""
+    region = ParkingPlanner(echelon_lot()).region  # a turned bounds box: samples are mapped
+    assert region.origin is not None
+    u = np.random.default_rng(3).random((500, 4, 3))
+    u[0, 0], u[0, 1] = 0.0, np.nextafter(1.0, 0.0)  # the ends of the box and of the heading range
+    lo = np.array([region.lo[0], region.lo[1], -math.pi])
+    hi = np.array([region.hi[0], region.hi[1], math.pi])
+    want = poses_to(region.origin, (lo + (hi - lo) * u).reshape(-1, 3)).reshape(u.shape)
+    got = region._box(u)
+    assert np.array_equal(want.view(np.int64), got.view(np.int64))

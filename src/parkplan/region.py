@@ -66,6 +66,7 @@ from numba import njit
 
 from parkplan.collision import squared_distance_transform
 from parkplan.frames import points_from, poses_from, poses_to
+from parkplan.poses import wrap
 from parkplan.scenario import Scenario, ScenarioError
 from parkplan.vehicle import Vehicle
 
@@ -226,7 +227,11 @@ class SamplingRegion:
         """Box samples from uniform numbers ``u`` (..., 3) in [0, 1), mapped to the planning frame."""
         lo = np.array([self.lo[0], self.lo[1], -math.pi])
         hi = np.array([self.hi[0], self.hi[1], math.pi])
-        return self._to_planning(lo + (hi - lo) * u)
+        if self.origin is None:
+            return lo + (hi - lo) * u
+        f, flat = self.origin, np.ascontiguousarray(u.reshape(-1, 3))
+        out = _box_to_planning(flat, lo, hi, f[0], f[1], f[2], math.cos(f[2]), math.sin(f[2]))
+        return out.reshape(u.shape)
 
     def _to_planning(self, box: np.ndarray) -> np.ndarray:
         """Poses (..., 3) of the box's frame in the planning frame."""
@@ -251,6 +256,20 @@ class SamplingRegion:
         if self.hull is None:
             return box
         return float(shapely.Polygon(self.hull).intersection(shapely.box(*self.lo, *self.hi)).area)
+
+
+@njit(cache=True)
+def _box_to_planning(u, lo, hi, fx: float, fy: float, fyaw: float, c: float, s: float) -> np.ndarray:
+    """``poses_to((fx, fy, fyaw), lo + (hi - lo) * u)`` in one pass, with the same arithmetic
+    (bit for bit): a batch of box samples is thousands of poses, most of them never used."""
+    out = np.empty_like(u)
+    for i in range(u.shape[0]):
+        dx = (lo[0] + (hi[0] - lo[0]) * u[i, 0]) - fx
+        dy = (lo[1] + (hi[1] - lo[1]) * u[i, 1]) - fy
+        out[i, 0] = c * dx + s * dy
+        out[i, 1] = -s * dx + c * dy
+        out[i, 2] = wrap((lo[2] + (hi[2] - lo[2]) * u[i, 2]) - fyaw)
+    return out
 
 
 def sampling_region(
