@@ -40,7 +40,7 @@ from numba import njit
 
 from parkplan.frames import poses_to
 from parkplan.lots import perpendicular_lot
-from parkplan.planner import ParkingPlanner, PlannerSettings
+from parkplan.planner import ParkingPlanner, PlannerSettings, warm_up
 from parkplan.region import RegionSettings
 from parkplan.rrt import _build_grid, nearest
 
@@ -148,6 +148,7 @@ def main() -> None:
     ap.add_argument("--seeds", type=int, default=20)
     ap.add_argument("--out", default="docs/img/growth.png")
     args = ap.parse_args()
+    warm_up()  # load the kernels first: the first problem's preparation must not include it
     steps = per_step()
     print("basic RRT: tree nodes -> average us per step so far")
     for n, us in steps:

@@ -16,7 +16,7 @@ import time
 import numpy as np
 
 from parkplan.lots import builtin_scenario
-from parkplan.planner import ParkingPlanner, PlannerSettings
+from parkplan.planner import ParkingPlanner, PlannerSettings, warm_up
 
 
 def measure(name: str, method: str, stop: str, trials: int) -> dict:
@@ -44,6 +44,7 @@ def main() -> None:
     ap.add_argument("--stops", default="paper,early", help="stopping rules, comma-separated")
     ap.add_argument("--scenarios", default="perpendicular,parallel,echelon", help="built-in lots")
     args = ap.parse_args()
+    warm_up()  # load the kernels first, so that the first problem's preparation does not include it
     print("| scenario | method | stop | success | median steps | median [ms] | p95 [ms] | prepare [ms] |")
     print("|---|---|---|---|---|---|---|---|")
     for method in args.methods.split(","):
