@@ -222,6 +222,19 @@ def test_cli_bench_bad_options_exit_2_with_one_line(tmp_path, args, option):
     assert not (tmp_path / "x").exists()
 
 
+def test_cli_bench_names_the_ompl_extra_when_ompl_is_missing(tmp_path, monkeypatch):
+    """Without OMPL the OMPL methods are not registered; asking for one says which extra to install."""
+    from parkplan import bench
+
+    without = {k: v for k, v in bench.METHODS.items() if not k.startswith("ompl-")}
+    monkeypatch.setattr(bench, "METHODS", without)
+    args = ["bench", "--methods", "model,ompl-rrtconnect", "--out", str(tmp_path / "x")]
+    result = CliRunner().invoke(main, args)
+    assert result.exit_code == 2
+    assert "'ompl-rrtconnect'" in result.stderr and "parkplan[ompl]" in result.stderr, result.stderr
+    assert len(result.stderr.strip().splitlines()) == 1
+
+
 def test_cli_bench_tpcap_folder(tmp_path):
     cases = tmp_path / "cases"
     cases.mkdir()

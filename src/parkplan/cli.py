@@ -162,8 +162,13 @@ def bench(scenarios, tpcap_dir, methods, trials, seed, stop, max_steps, time_lim
     names = [m.strip() for m in methods.split(",") if m.strip()]
     bad = [m for m in names if m not in METHODS]
     if bad or not names:
+        from parkplan.ompl_baseline import PLANNERS
+
+        hint = ""
+        if any(m.startswith("ompl-") and m[5:] in PLANNERS for m in bad):  # known, but OMPL is absent
+            hint = "; the OMPL methods need the ompl extra: pip install 'parkplan[ompl]' (Linux wheels)"
         raise InputError(f"--methods: unknown method {', '.join(map(repr, bad)) or '(none given)'} "
-                         f"(choose from {', '.join(METHODS)})")
+                         f"(choose from {', '.join(METHODS)}){hint}")
     for opt, value in (("--trials", trials), ("--max-steps", max_steps), ("--workers", workers)):
         if value is not None and value < 1:
             raise InputError(f"{opt}: must be at least 1, got {value}")
