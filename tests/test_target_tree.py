@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from parkplan.collision import CollisionChecker
+from parkplan.frames import mirror
 from parkplan.lots import echelon_lot, parallel_lot, perpendicular_lot
 from parkplan.planner import ParkingPlanner, PlannerSettings
 from parkplan.poses import compose
@@ -300,13 +301,16 @@ def test_run_free_agrees_with_free_run() -> None:
 
 
 @pytest.mark.parametrize(
-    "kwargs", [{}, {"slot_angle_deg": 45.0}, {"slot_angle_deg": 30.0}, {"slot_angle_deg": 75.0}],
-    ids=["60deg", "45deg", "30deg", "75deg"],
+    ("kwargs", "mirrored"),
+    [({}, False), ({}, True), ({"slot_angle_deg": 45.0}, False), ({"slot_angle_deg": 30.0}, False),
+     ({"slot_angle_deg": 75.0}, False)],  # fmt: skip
+    ids=["60deg", "60deg-mirrored", "45deg", "30deg", "75deg"],
 )
-def test_freer_side_is_what_building_both_sides_gives(kwargs: dict) -> None:
+def test_freer_side_is_what_building_both_sides_gives(kwargs: dict, mirrored: bool) -> None:
     """The echelon tree builds the second side only while it could still win; the lines must be
-    exactly those of building both sides and keeping the one with more lines (the left on a tie)."""
-    scenario = echelon_lot(**kwargs)
+    exactly those of building both sides and keeping the one with more lines (the left on a tie).
+    The mirror image turns the other way, so there the left side wins."""
+    scenario = mirror(echelon_lot(**kwargs)) if mirrored else echelon_lot(**kwargs)
     planner = ParkingPlanner(scenario, PlannerSettings(stop="early"))
     v, s, model = scenario.vehicle, planner.settings.tree, planner.checker.model
     goal, n = planner.local.parked_poses()[0], int(round(s.max_straight / scenario.vehicle.step))
