@@ -420,3 +420,27 @@ def test_field_box_corners_of_an_upright_box_give_the_same_field() -> None:
         b = build_model(obstacles, Vehicle(), field_box=np.roll(corners, turn, axis=0))
         assert np.array_equal(a.clear, b.clear) and np.array_equal(a.clear_grid, b.clear_grid)
     assert tuple(a.clear_grid[3:]) == (1.0, 0.0)
+
+
+def test_row_crossings_sort_many_and_few() -> None:
+    """The occupancy's in-place sort: insertion sort for a few crossings, numpy's for many."""
+    from parkplan.collision import _sort_small
+
+    for n in (5, 32, 33, 500):
+        xs = np.random.default_rng(n).random(n + 3)
+        xs[:n] = xs[:n][::-1].copy()  # descending: insertion sort's worst case
+        want = np.concatenate((np.sort(xs[:n]), xs[n:]))
+        _sort_small(xs, n)
+        assert np.array_equal(xs, want)
+
+
+def test_distance_transform_side_limit() -> None:
+    """Past 2^20 cells a side the integer envelope could overflow: the transform refuses, and the
+    clearance field of a very long thin lot makes its cells large enough to stay within it."""
+    from parkplan.collision import MAX_TRANSFORM_SIDE, squared_distance_transform
+
+    with pytest.raises(ValueError, match="MAX_TRANSFORM_SIDE"):
+        squared_distance_transform(np.zeros((1, MAX_TRANSFORM_SIDE + 1), dtype=bool))
+    box = np.array([[0.0, 0.0], [0.1, 0.0], [0.1, 0.1], [0.0, 0.1]])
+    model = build_model([box, box + [2.0e6, 0.0]], Vehicle())
+    assert 0 < max(model.clear.shape) <= MAX_TRANSFORM_SIDE

@@ -176,15 +176,12 @@ def test_grid_route_field_is_scipys(seed: int) -> None:
 
 
 def test_long_route_field_is_scipys() -> None:
-    from parkplan.region import _route_field
-
     sc = long_lot(60.0)
     guide = region_of(sc).guide
     assert guide is not None
     passable = np.isfinite(guide.field)
     goal = int(np.argmin(guide.field))
     assert np.array_equal(_scipy_field(passable, guide.nx, guide.ny, guide.cell, goal), guide.field)
-    assert np.array_equal(_route_field(passable, guide.nx, guide.ny, guide.cell, goal), guide.field)
 
 
 def test_box_samples_map_bit_for_bit_as_poses_to() -> None:

@@ -147,13 +147,13 @@ def gaps(geometry: _Geometry, vehicle: Vehicle) -> tuple[float, float, float, fl
     band, obstacle = geometry.tree.query(boxes, predicate="intersects")
     slack = 1e-9 * (1.0 + float(np.abs(geometry.verts).max(initial=0.0)) + float(np.abs(limits).max()))
     cuts = _cut_boxes(geometry.verts, geometry.first, geometry.size, obstacle, limits[band], slack)
-    bounds: list[list[tuple[float, int]]] = [[], [], [], []]
+    lows: list[list[tuple[float, int]]] = [[], [], [], []]  # per band: (lower bound on the gap, obstacle)
     for k, i, cut in zip(band.tolist(), obstacle.tolist(), cuts.tolist(), strict=True):
         low = max(0.0, gap_of[k](cut))
-        bounds[k].append((low - 1e-9 * (1.0 + low), i))
+        lows[k].append((low - 1e-9 * (1.0 + low), i))
     best = [math.inf] * 4
     for k in range(4):
-        for low, i in sorted(bounds[k]):
+        for low, i in sorted(lows[k]):
             if low >= best[k]:
                 break
             piece = shapely.intersection(geometry.polys[i], boxes[k])

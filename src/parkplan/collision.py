@@ -239,8 +239,12 @@ CLEAR_PAD = 3.0
 #: Discs covering the body rectangle in the quick accept test.
 N_DISCS = 5
 #: Taken off the clearance of a turned field, per metre of the field's distance from the origin
-#: (at least 1 m): turning the obstacles and each query rounds by far less.
+#: (at least 1 m): turning the obstacles and each query rounds by far less. Far from the origin
+#: (1e9 m: 1 m) the quick test then accepts almost nothing, which is safe; the planner works in
+#: the goal's frame, near the origin.
 TURN_SLACK = 1e-9
+#: Most cells along one side of a distance transform: its integer envelope products stay below 2^63.
+MAX_TRANSFORM_SIDE = 1 << 20
 
 
 def _field_frame(bounds: np.ndarray, field_box: FieldBox | None) -> tuple[float, float, tuple, tuple]:
@@ -321,7 +325,7 @@ def _field_grid(edges, verts, poly_start, c, s, lo_x, lo_y, hi_x, hi_y):
     if hi_x <= lo_x or hi_y <= lo_y:
         return np.zeros((0, 0)), np.zeros(5)
     ex, ey = hi_x - lo_x, hi_y - lo_y
-    h = max(CLEAR_CELL, math.sqrt(ex * ey / MAX_CLEAR_CELLS))
+    h = max(CLEAR_CELL, math.sqrt(ex * ey / MAX_CLEAR_CELLS), max(ex, ey) / (MAX_TRANSFORM_SIDE - 1))
     nx, ny = int(math.ceil(ex / h)), int(math.ceil(ey / h))
     occ = _occupancy(edges, verts, poly_start, lo_x, lo_y, h, nx, ny)
     slack = 0.0 if s == 0.0 else TURN_SLACK * max(1.0, abs(lo_x), abs(lo_y), abs(hi_x), abs(hi_y))
@@ -372,8 +376,11 @@ def squared_distance_transform(occ: np.ndarray) -> np.ndarray:
     of occupied cells (a run's ends are nearer to any cell beyond it). Where no cell is occupied
     every value is (nx^2 + ny^2 + 1)^2. Several times faster than
     ``scipy.ndimage.distance_transform_edt``, which also computes the nearest cell's indices.
+    Sides of at most ``MAX_TRANSFORM_SIDE`` cells (the integer products would overflow beyond).
     """
     ny, nx = occ.shape
+    if max(nx, ny) > MAX_TRANSFORM_SIDE:
+        raise ValueError("occ: at most MAX_TRANSFORM_SIDE (2^20) cells along each side")
     far = nx + ny + 1  # beyond any distance along a column: none occupied
     col = np.empty((ny, nx), dtype=np.int64)
     for i in range(nx):
@@ -474,7 +481,11 @@ def _occupancy(edges, verts, poly_start, x0, y0, h, nx, ny) -> np.ndarray:
 
 @njit(cache=True)
 def _sort_small(xs: np.ndarray, n: int) -> None:
-    """Sort ``xs[:n]`` in place (insertion sort: a row crosses a polygon a few times; no allocation)."""
+    """Sort ``xs[:n]`` in place: insertion sort (no allocation) for the few crossings of a row
+    with a polygon, numpy's sort for many (a comb-shaped polygon; insertion sort is quadratic)."""
+    if n > 32:
+        xs[:n] = np.sort(xs[:n])
+        return
     for a in range(1, n):
         key = xs[a]
         b = a - 1

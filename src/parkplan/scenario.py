@@ -208,6 +208,7 @@ def _polygons(values: Any) -> tuple[np.ndarray, ...]:
 
 
 def _one_by_one(values: tuple) -> tuple[np.ndarray, ...]:
+    """Each obstacle through :func:`_polygon`, which names the first bad one."""
     return tuple(_polygon(p, f"obstacles[{i}].polygon") for i, p in enumerate(values))
 
 

@@ -578,9 +578,10 @@ def _freer_side(
     the left one on a tie, with the number dropped.
 
     Exactly what building both sides and counting gives, without the lines that cannot change
-    the choice: both full-lock lines first (they are the ones that meet the neighbours), then the
-    whole side that kept its own (the left if both or neither did), then the other side from full
-    lock inwards only while it can still keep enough lines to win.
+    the choice: the full-lock lines first (they are the ones that meet the neighbours; the right
+    one only if the left one was dropped), then the whole side that kept its own (the left if
+    both or neither did), then the other side from full lock inwards only while it can still
+    keep enough lines to win.
     """
     angles = _steer_range(vehicle, settings, signed=False)
     n_trans = _transition_room(model, vehicle, goal, d, 0.0, n)
