@@ -54,6 +54,7 @@ import numpy as np
 import shapely
 from numba import njit
 
+from parkplan.collision import point_in_polygon
 from parkplan.frames import box_corners, express_in, walls_around
 from parkplan.scenario import Scenario
 from parkplan.vehicle import Vehicle
@@ -202,20 +203,16 @@ def _cut_boxes(verts, first, size, obstacle, lim, slack):
 
 @njit(cache=True)
 def _near_or_in(verts, o, n, px, py, slack) -> bool:
-    """Is the point inside the polygon ``verts[o : o + n]`` (even-odd), or within ``slack`` of an
-    edge (where the float test may err)?"""
-    inside = False
+    """Is the point within ``slack`` of an edge of the polygon ``verts[o : o + n]`` (where the float
+    test may err), or inside it (crossing number)?"""
     for e in range(n):
         ax, ay = verts[o + e, 0], verts[o + e, 1]
-        bx, by = verts[o + (e + 1) % n, 0], verts[o + (e + 1) % n, 1]
-        dx, dy = bx - ax, by - ay
+        dx, dy = verts[o + (e + 1) % n, 0] - ax, verts[o + (e + 1) % n, 1] - ay
         ll = dx * dx + dy * dy
         t = 0.0 if ll == 0.0 else min(1.0, max(0.0, ((px - ax) * dx + (py - ay) * dy) / ll))
         if math.hypot(px - ax - t * dx, py - ay - t * dy) <= slack:
             return True
-        if (ay > py) != (by > py) and px < ax + (py - ay) * dx / dy:
-            inside = not inside
-    return inside
+    return point_in_polygon(verts, o, o + n, px, py)
 
 
 def _intervals(pieces: np.ndarray) -> list[tuple[float, float]]:

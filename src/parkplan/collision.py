@@ -431,7 +431,7 @@ def _occupancy(edges, verts, poly_start, x0, y0, h, nx, ny) -> np.ndarray:
 
     Row by row: an edge is tested only against the cells of a row near its crossing of that
     row, and a polygon's inside is filled between its sorted crossings of the row's centre line
-    (the crossing-number rule of :func:`_point_in_polygon`, for a whole row at once).
+    (the crossing-number rule of :func:`point_in_polygon`, for a whole row at once).
     """
     occ = np.zeros((ny, nx), dtype=np.bool_)
     half = 0.5 * h
@@ -587,7 +587,7 @@ def _segment_hits_box(x0: float, y0: float, x1: float, y1: float, a: float, b: f
 
 
 @njit(cache=True)
-def _point_in_polygon(verts: np.ndarray, start: int, stop: int, px: float, py: float) -> bool:
+def point_in_polygon(verts: np.ndarray, start: int, stop: int, px: float, py: float) -> bool:
     """Crossing-number test of a point against polygon ``verts[start:stop]``."""
     inside = False
     j = stop - 1
@@ -665,7 +665,7 @@ def rect_collides(model: CollisionModel, x: float, y: float, yaw: float, grow: f
         bb = model.poly_bbox[p]
         inside_box = bb[0] <= cx <= bb[2] and bb[1] <= cy <= bb[3]
         lo, hi = model.poly_start[p], model.poly_start[p + 1]
-        if inside_box and _point_in_polygon(model.verts, lo, hi, cx, cy):
+        if inside_box and point_in_polygon(model.verts, lo, hi, cx, cy):
             return True
     return False
 

@@ -143,8 +143,7 @@ def _move_all(move_points, polygons: tuple[np.ndarray, ...]) -> tuple[np.ndarray
     if not polygons:
         return ()
     moved = move_points(np.concatenate(polygons, axis=0, dtype=float))
-    ends = np.cumsum([len(p) for p in polygons]).tolist()
-    return tuple(moved[a:b] for a, b in zip([0, *ends[:-1]], ends, strict=True))
+    return tuple(np.split(moved, np.cumsum([len(p) for p in polygons])[:-1]))
 
 
 def express_in(scenario: Scenario, frame: np.ndarray) -> Scenario:

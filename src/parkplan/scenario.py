@@ -203,8 +203,7 @@ def _polygons(values: Any) -> tuple[np.ndarray, ...]:
     rings = shapely.linearrings(arr, indices=np.repeat(np.arange(len(sizes)), sizes))
     if not shapely.is_simple(rings).all() or not (shapely.area(shapely.polygons(rings)) > 0).all():
         return _one_by_one(values)
-    ends = np.cumsum(sizes).tolist()
-    return tuple(arr[a:b] for a, b in zip([0, *ends[:-1]], ends, strict=True))
+    return tuple(np.split(arr, np.cumsum(sizes)[:-1]))
 
 
 def _one_by_one(values: tuple) -> tuple[np.ndarray, ...]:
