@@ -10,9 +10,10 @@ Three measurements, each printed as a table and drawn in ``docs/img/growth.png``
 2. Model-based planning time against the number of obstacles in the lot: the built-in
    perpendicular lot plus N small posts (2 cm squares) in a 0.4 m strip along the far kerb of the
    aisle, N = 10, 100, 1000, so the problem stays the same and only the obstacle count grows.
-3. Model-based planning time against the distance from the start to the slot: 10, 30, 100 m along
-   a perpendicular lot long enough to hold it, with the route guide of :mod:`parkplan.region`
-   (the default; used where the route is longer than five car lengths, here at 30 and 100 m) and
+3. Model-based planning time against the distance from the start to the slot: 10, 15, 20, 30, 50,
+   70 and 100 m along a perpendicular lot long enough to hold it, with the route guide of
+   :mod:`parkplan.region` (the default; used where the route is longer than five car lengths, here
+   from 20 m on) and
    without it (``RegionSettings(route_guide=False)``: the paper's uniform sampling).
 
    The lot is the same kind at every distance (:func:`at_distance`): the built-in perpendicular
@@ -22,6 +23,11 @@ Three measurements, each printed as a table and drawn in ``docs/img/growth.png``
    ``d`` is only the length. Note that the target tree's drive-out lines reach about 7 m along
    the aisle from the slot, so the RRT itself has about 3, 23 and 93 m to cover: at 10 m the start
    is almost on the tree, which makes 10 m far cheaper per metre than the longer runs.
+
+Obstacles and distance report two times: search + smoothing of a prepared problem
+(``ParkingPlanner.plan``, the issue's "planning"), and a fresh problem's whole ``plan()`` call
+(collision model, target tree and route guide included), what a caller waits for; each with its
+ratio to the sweep's first point.
 
 CPU time (``time.process_time``) is reported, medians over seeds. Run:
 ``python benchmarks/growth.py [--seeds N] [--out docs/img/growth.png]``.
@@ -40,7 +46,7 @@ from numba import njit
 
 from parkplan.frames import poses_to
 from parkplan.lots import perpendicular_lot
-from parkplan.planner import ParkingPlanner, PlannerSettings, warm_up
+from parkplan.planner import ParkingPlanner, PlannerSettings, plan, warm_up
 from parkplan.region import RegionSettings
 from parkplan.rrt import _build_grid, nearest
 
@@ -131,16 +137,41 @@ def model_times(
         planner.plan(0)
         tree = np.vstack([line.poses[:, :2] for line in planner.target_world.lines])
         gap = float(np.min(np.hypot(*(tree - sc.start[:2]).T)))  # start to the nearest target-tree pose
-        times, steps, ok = [], [], 0
+        times, totals, steps, ok = [], [], [], 0
         for seed in range(seeds):
             t, r = _cpu(lambda p=planner, s=seed: p.plan(s))
             times.append(t)
             steps.append(r.stats["rrt_steps"])
             ok += r.success
+            totals.append(_cpu(lambda s=sc, st=settings, k=seed: plan(s, st, seed=k))[0])
         rows.append({"label": label, "prepare_s": t_prep, "median_s": float(np.median(times)),
                      "p95_s": float(np.percentile(times, 95)), "median_steps": float(np.median(steps)),
+                     "total_median_s": float(np.median(totals)),
+                     "total_p95_s": float(np.percentile(totals, 95)),
                      "success": ok, "trials": seeds, "to_tree_m": gap})  # fmt: skip
     return rows
+
+
+#: Start-to-slot distances of the distance sweep [m]: the issue's 10, 30 and 100 m and points
+#: between them, so the shape of the curve (where the RRT starts to run) shows.
+DISTANCES = (10, 15, 20, 30, 50, 70, 100)
+
+
+def _table(title: str, what: str, rows: list[dict], gap: bool = False) -> None:
+    """Print one sweep: search + smoothing (prepared problem) and the fresh problem's total, each
+    with its ratio to the sweep's first row."""
+    print(
+        f"{title}: {what}, prepare [s], search+smooth median / p95 [ms] (x first), fresh total median"
+        f" / p95 [ms] (x first), median steps, successes" + (", start to target tree [m]" if gap else "")
+    )
+    a, b = rows[0]["median_s"], rows[0]["total_median_s"]
+    for r in rows:
+        print(
+            f"  {r['label']:5d} {r['prepare_s']:.3f} {1e3 * r['median_s']:.1f} / {1e3 * r['p95_s']:.1f}"
+            f" (x{r['median_s'] / a:.1f})  {1e3 * r['total_median_s']:.1f} / {1e3 * r['total_p95_s']:.1f}"
+            f" (x{r['total_median_s'] / b:.1f})  {r['median_steps']:.0f}  ({r['success']}/{r['trials']})"
+            + (f"  {r['to_tree_m']:.1f}" if gap else "")
+        )
 
 
 def main() -> None:
@@ -158,25 +189,12 @@ def main() -> None:
     for n, us in nn:
         print(f"  {n:7d} {us:8.2f}")
     obst = model_times({n: with_posts(n) for n in (10, 100, 1000)}, args.seeds)
-    print(
-        "model-based (early stop) vs extra obstacles: n, prepare [s], median / p95 search+smooth [ms], steps"
-    )
-    for r in obst:
-        print(
-            f"  {r['label']:5d} {r['prepare_s']:.3f} {1e3 * r['median_s']:.1f} / {1e3 * r['p95_s']:.1f}"
-            f"  {r['median_steps']:.0f}  ({r['success']}/{r['trials']})"
-        )
-    lots = {d: at_distance(d) for d in (10, 30, 100)}
+    _table("model-based (early stop) vs extra obstacles", "n", obst)
+    lots = {d: at_distance(d) for d in DISTANCES}
     dist = model_times(lots, args.seeds)
     plain = model_times(lots, args.seeds, region=RegionSettings(route_guide=False))
     for rows, what in ((dist, "route guide"), (plain, "no route guide")):
-        print(f"model-based (early stop, {what}) vs distance: d [m], prepare [s], median / p95 [ms], steps,"
-              " start to the nearest target-tree pose [m]")  # fmt: skip
-        for r in rows:
-            print(
-                f"  {r['label']:5d} {r['prepare_s']:.3f} {1e3 * r['median_s']:.1f} / {1e3 * r['p95_s']:.1f}"
-                f"  {r['median_steps']:.0f}  ({r['success']}/{r['trials']})  {r['to_tree_m']:.1f}"
-            )
+        _table(f"model-based (early stop, {what}) vs distance", "d [m]", rows, gap=True)
     out = Path(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)
     out.with_suffix(".json").write_text(json.dumps(
@@ -206,6 +224,7 @@ def _plot(steps, nn, obst, dist, plain, out: Path) -> None:
         ax.plot(x, [1e3 * r["median_s"] for r in rows], "o-", label="search + smoothing, median")
         ax.plot(x, [1e3 * r["p95_s"] for r in rows], "s--", label="search + smoothing, 95th pct")
         ax.plot(x, [1e3 * r["prepare_s"] for r in rows], "^:", label="prepare (collision model + tree)")
+        ax.plot(x, [1e3 * r["total_median_s"] for r in rows], "D-", label="fresh problem, all of it, median")
         ax.set(
             xscale="log",
             yscale="log",
@@ -220,7 +239,9 @@ def _plot(steps, nn, obst, dist, plain, out: Path) -> None:
             ax.plot(x, [1e3 * r["p95_s"] for r in plain], "s--", color="0.6",
                     label="search + smoothing, 95th pct, no route guide")  # fmt: skip
             ax.plot(x, [1e3 * rows[0]["median_s"] * d / x[0] for d in x], ":", color="k", lw=0.8,
-                    label="linear in distance")  # fmt: skip
+                    label="proportional to distance, from search + smoothing at 10 m")  # fmt: skip
+            ax.plot(x, [1e3 * rows[0]["total_median_s"] * d / x[0] for d in x], ":", color="tab:red", lw=0.8,
+                    label="proportional to distance, from the fresh problem at 10 m")  # fmt: skip
         ax.legend(fontsize=7)
     fig.tight_layout()
     fig.savefig(out)
