@@ -26,6 +26,10 @@ Choices where the paper is silent (all in :class:`PlannerSettings`): goal tolera
 uniform over the scenario bounds (or, without bounds, the region of :mod:`parkplan.region`; on
 routes over five car lengths half of them near the tree's frontier, the route guide there),
 rejected while in collision (at most ``sample_tries`` tries).
+
+Beyond the paper, for the model-based method only: where the smoothed RRT part still changes
+direction three times or more, :mod:`parkplan.cusp_repair` gives the smoother's cusp pass a
+Hybrid A* route to follow (``settings.repair``); it never runs on the three built-in lots.
 """
 
 from __future__ import annotations
@@ -38,8 +42,10 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 from numba import njit
 
+from parkplan import cusp_repair
 from parkplan.classify import SlotClass, classify
 from parkplan.collision import CollisionChecker
+from parkplan.cusp_repair import RepairSettings
 from parkplan.frames import express_in, path_to_frame, poses_from
 from parkplan.poses import compose, mover
 from parkplan.pursuit import motions
@@ -73,6 +79,7 @@ class PlannerSettings:
     smooth: bool = True
     tree: TreeSettings = field(default_factory=TreeSettings)
     region: RegionSettings = field(default_factory=RegionSettings)
+    repair: RepairSettings = field(default_factory=RepairSettings)
 
     def __post_init__(self) -> None:
         if self.method not in METHODS:
@@ -148,7 +155,7 @@ class ParkingPlanner:
         self.checker = checker if _fits(checker, local, s) else CollisionChecker(
             local.obstacles, v, local.bounds, s.safety_margin, s.collision_resolution,
             field_box=local.meta.get("bounds_box"),
-        )
+        )  # fmt: skip
         self.invalid: tuple[Status, str] | None = None
         self.target: TargetTree | None = None
         self.target_world: TargetTree | None = None
@@ -278,8 +285,10 @@ def plan(
         (RRT), ``target_lines``, ``target_nodes``, ``target_strategy`` ("single", "shuffle-k", "search-k"),
         ``slot_class``, ``slot_source``, ``slot_exits``, ``slot_gaps_m``, ``slot_mouth_angle_deg``
         (model method), ``region_area_m2``, ``prepare_time_s`` (collision model and target tree),
-        ``tree_time_s`` (target tree), ``plan_time_s`` (search), ``smooth_time_s``,
-        ``total_time_s`` (all of it) and ``stop_reason``.
+        ``tree_time_s`` (target tree), ``plan_time_s`` (search), ``smooth_time_s`` (with the cusp
+        repair, if it ran), ``total_time_s`` (all of it) and ``stop_reason``; where the cusp repair
+        of :mod:`parkplan.cusp_repair` ran, also ``repair`` ("guided", "kept" or "no guide"),
+        ``repair_cusps`` (direction changes before and after) and ``repair_time_s``.
 
     Examples
     --------
@@ -343,8 +352,14 @@ def _search(planner: ParkingPlanner, rng, stats: dict) -> PlanResult:
     path = unsmoothed = _path(v, poses, dirs, kap, source)
     if s.smooth and len(rrt_dirs) > 1:
         goal = target.lines[line].poses[-1]
-        sp, sd, sk, n_rrt = smooth(model, mo, poses, dirs, kap, len(rrt_dirs), goal, s.goal_tolerance_xy,
-                                   s.goal_tolerance_yaw)  # fmt: skip
+        tol = (s.goal_tolerance_xy, s.goal_tolerance_yaw)
+        sp, sd, sk, n_rrt = smooth(model, mo, poses, dirs, kap, len(rrt_dirs), goal, *tol)
+        if s.method == "model" and cusp_repair.needed(sd, n_rrt, s.repair):
+            tr = time.perf_counter()
+            (sp, sd, sk, n_rrt), info = cusp_repair.repair(
+                planner.checker, mo, scenario, (sp, sd, sk, n_rrt), dirs, len(rrt_dirs), goal, tol, s.repair
+            )  # fmt: skip
+            stats.update(info, repair_time_s=time.perf_counter() - tr)
         path = _path(v, sp, sd, sk, np.concatenate((np.full(n_rrt, SOURCE_RRT), source[len(rrt_dirs) :])))
     else:
         unsmoothed = None

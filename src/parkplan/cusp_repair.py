@@ -1,0 +1,170 @@
+"""Cusp repair: a Hybrid A* route as the cusp pass's guide where the RRT part still shuffles.
+
+Ours, beyond the paper. Where the way from the start to the target tree needs a detour the RRT
+found only by turning the car on the spot (greedy point pursuit's forward-reverse-forward motions
+of 0.1 m), neither pass of the smoother removes that: both follow the RRT's route and only
+shortcut it. When the smoothed RRT part (its junction with the target-tree line included) still
+changes direction at least ``min_cusps`` times, :func:`repair` asks Hybrid A*
+(:mod:`parkplan.hybrid_astar`, same collision model) for a route from the start to the junction
+pose, within a small budget, and gives it to the cusp pass (:mod:`parkplan.cusp_pass`) as one more
+reference from the start. The pass follows it with point pursuit, motion by motion, so every motion
+is still one of point pursuit's, checked for collision, and keeps the path only if the whole path
+then changes direction less often, within the cusp pass's length allowance. Otherwise the smoothed
+path stays as it was.
+
+It runs for the model-based planner only; basic RRT, the paper's baseline, keeps the paper's
+smoothing. On the three built-in lots the RRT part changes direction at most once (all 200 seeds
+of each stopping rule), so it never runs there.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass
+
+import numpy as np
+
+from parkplan.collision import CollisionChecker
+from parkplan.cusp_pass import cusp_pass, suffix_changes
+from parkplan.hybrid_astar import HybridAStarSettings, plan_hybrid_astar
+from parkplan.poses import compose, inverse
+from parkplan.pursuit import Motions
+from parkplan.replay import direction_changes, replay, rest_transforms
+from parkplan.scenario import Scenario
+
+
+@dataclass(frozen=True)
+class RepairSettings:
+    """When and how hard :func:`repair` tries.
+
+    Parameters
+    ----------
+    enabled : bool
+        Repair at all.
+    min_cusps : int
+        Direction changes of the smoothed RRT part (with its junction) from which it is tried: a
+        way in that backs up once and then reverses into the slot has two.
+    max_expansions : int
+        Hybrid A*'s expansion budget for the guide.
+    time_limit_s : float
+        Hybrid A*'s time budget for the guide [s].
+    """
+
+    enabled: bool = True
+    min_cusps: int = 3
+    max_expansions: int = 5000
+    time_limit_s: float = 0.25
+
+    def __post_init__(self) -> None:
+        if int(self.min_cusps) < 1:
+            raise ValueError(f"repair.min_cusps: must be at least 1, got {self.min_cusps!r}")
+        if int(self.max_expansions) < 1:
+            raise ValueError(f"repair.max_expansions: must be at least 1, got {self.max_expansions!r}")
+        if not self.time_limit_s > 0:
+            raise ValueError(f"repair.time_limit_s: must be positive, got {self.time_limit_s!r}")
+
+
+def needed(directions: np.ndarray, n_smooth: int, settings: RepairSettings) -> bool:
+    """Does the RRT part (motions ``[0, n_smooth)`` and the junction) change direction often enough?"""
+    return settings.enabled and direction_changes(directions[: n_smooth + 1]) >= settings.min_cusps
+
+
+def guide(
+    local: Scenario, checker: CollisionChecker, poses: np.ndarray, n_smooth: int, goal: np.ndarray,
+    settings: RepairSettings,
+) -> tuple[np.ndarray, np.ndarray] | None:  # fmt: skip
+    """Hybrid A*'s route from the path's start to its junction pose, moved so that replaying the rest
+    from it ends exactly at ``goal``: (poses after the start, directions), or None if it found none."""
+    rel = rest_transforms(poses)[n_smooth]
+    target = np.array(compose(*goal, *inverse(*rel)))
+    sub = dataclasses.replace(local, goal=target, slot=None, either_facing=False)
+    hs = HybridAStarSettings(max_expansions=int(settings.max_expansions), time_limit_s=settings.time_limit_s)
+    found = plan_hybrid_astar(sub, hs, checker=checker)
+    if not found.success or len(found.path.directions) == 0:
+        return None
+    return resampled(found.path.poses, found.path.directions, local.vehicle.step)
+
+
+def resampled(poses: np.ndarray, directions: np.ndarray, step: float) -> tuple[np.ndarray, np.ndarray]:
+    """A route's poses every ``step`` metres or a little less or more (each run of one direction
+    cut into whole steps, so that it ends at its own end): (poses after the start, directions).
+
+    Hybrid A*'s motions are slightly shorter than a step where its arcs do not divide evenly; the
+    cusp pass's chain moves a full step per reference pose, so it would run ahead of such a route
+    and leave it. Poses between the route's are interpolated linearly (the pieces are 0.1 m).
+    """
+    cut = np.flatnonzero(np.diff(directions)) + 1
+    out_p, out_d = [], []
+    for a, b in zip(np.r_[0, cut], np.r_[cut, len(directions)], strict=True):
+        run = poses[a : b + 1].copy()
+        run[:, 2] = np.unwrap(run[:, 2])
+        s = np.r_[0.0, np.cumsum(np.hypot(*np.diff(run[:, :2], axis=0).T))]
+        n = max(1, int(round(s[-1] / step)))
+        at = np.linspace(0.0, s[-1], n + 1)[1:]
+        out_p.append(np.column_stack([np.interp(at, s, run[:, k]) for k in range(3)]))
+        out_d.append(np.full(n, directions[a], dtype=np.int64))
+    p = np.vstack(out_p)
+    p[:, 2] = (p[:, 2] + np.pi) % (2 * np.pi) - np.pi
+    return np.ascontiguousarray(p), np.concatenate(out_d)
+
+
+def repair(
+    checker: CollisionChecker,
+    mo: Motions,
+    local: Scenario,
+    smoothed: tuple[np.ndarray, np.ndarray, np.ndarray, int],
+    raw_dirs: np.ndarray,
+    n_raw: int,
+    goal: np.ndarray,
+    tol: tuple[float, float],
+    settings: RepairSettings,
+    cusp_length: float = 1.0,
+) -> tuple[tuple[np.ndarray, np.ndarray, np.ndarray, int], dict]:
+    """The smoothed path with the cusp pass run again, guided by Hybrid A* (module docstring).
+
+    Parameters
+    ----------
+    checker : CollisionChecker
+        The planner's checker (goal frame).
+    mo : Motions
+        Point pursuit's candidate motions.
+    local : Scenario
+        The problem in the goal frame.
+    smoothed : (poses, directions, curvatures, n_smooth)
+        The smoother's result (:func:`parkplan.smoothing.smooth`).
+    raw_dirs, n_raw : (n,) array, int
+        The raw path's directions and its RRT motions: the cusp pass's length allowance is
+        counted from them, as in the smoother.
+    goal : (3,) array
+        Where the path must end.
+    tol : (xy, yaw)
+        Goal tolerance [m, rad].
+    settings : RepairSettings
+        Budgets.
+    cusp_length : float
+        Extra path [m] allowed per direction change removed (as in the smoother).
+
+    Returns
+    -------
+    path, info
+        The path (the smoothed one unless the guided pass made fewer direction changes) and
+        ``info``: ``repair`` ("kept", "no guide" or "guided"), ``repair_cusps`` (before, after).
+    """
+    poses, dirs, kaps, n_smooth = smoothed
+    before = direction_changes(dirs)
+    g = guide(local, checker, poses, n_smooth, goal, settings)
+    if g is None:
+        return smoothed, {"repair": "no guide", "repair_cusps": [before, before]}
+    head_p, head_d, head_k = cusp_pass(
+        checker.model, mo, poses, dirs, kaps, n_smooth, goal, tol[0], tol[1], n_raw,
+        int(suffix_changes(raw_dirs, n_raw)[0]),
+        int(round(cusp_length / mo.step)), g[0], g[1],
+    )  # fmt: skip
+    tail_d, tail_k = dirs[n_smooth:], kaps[n_smooth:]
+    new_d = np.concatenate((head_d, tail_d))
+    after = direction_changes(new_d)
+    if after >= before:
+        return smoothed, {"repair": "kept", "repair_cusps": [before, before]}
+    rest = replay(head_p[-1], tail_d, tail_k, mo.step)
+    path = (np.vstack((head_p, rest[1:])), new_d, np.concatenate((head_k, tail_k)), len(head_d))
+    return path, {"repair": "guided", "repair_cusps": [before, after]}
