@@ -48,7 +48,6 @@ ignores the seed and the stopping rule). An OMPL method would be one more entry.
 from __future__ import annotations
 
 import contextlib
-import json
 import math
 import os
 import platform
@@ -64,6 +63,7 @@ from pathlib import Path as FilePath
 import numpy as np
 import shapely
 
+from parkplan.jsonio import dumps, jsonable
 from parkplan.result import SOURCE_RRT, Path, PlanResult
 from parkplan.scenario import Scenario
 from parkplan.sources import load_source
@@ -252,6 +252,8 @@ class BenchSettings:
     margin: float = 0.0
 
     def __post_init__(self) -> None:
+        if isinstance(self.seed, bool) or not isinstance(self.seed, (int, np.integer)) or self.seed < 0:
+            raise ValueError(f"seed: must be a non-negative integer, got {self.seed!r}")
         if int(self.trials) < 1:
             raise ValueError(f"trials: must be at least 1, got {self.trials!r}")
         if self.stop not in ("paper", "early"):
@@ -337,22 +339,7 @@ def run_trial(label: str, scenario: Scenario, name: str, method: BenchMethod, se
         rec.update({"status": "error", "success": False, "verified": False,
                     "error": f"{type(err).__name__}: {err}"})
     rec["wall_time_s"] = time.perf_counter() - t0
-    return _clean(rec)
-
-
-def _clean(value):
-    """JSON-ready: numpy scalars to Python, non-finite floats to None."""
-    if isinstance(value, dict):
-        return {k: _clean(v) for k, v in value.items()}
-    if isinstance(value, (list, tuple)):
-        return [_clean(v) for v in value]
-    if isinstance(value, (bool, np.bool_)):
-        return bool(value)
-    if isinstance(value, (int, np.integer)):
-        return int(value)
-    if isinstance(value, (float, np.floating)):
-        return float(value) if math.isfinite(value) else None
-    return value
+    return jsonable(rec)
 
 
 def _warm_up(jobs: Sequence[tuple[BenchMethod, Scenario]]) -> None:
@@ -457,7 +444,9 @@ def _ratio(a: float | None, b: float | None) -> float | None:
 
 
 def ratios(cells: Sequence[dict], base: str = "model") -> list[dict]:
-    """Per scenario, every other method's average time and steps over ``base``'s."""
+    """Per scenario, every other method's average time and steps over ``base``'s: ``time_ratio`` and
+    ``steps_ratio`` over the successful trials of both, ``time_ratio_all`` and ``steps_ratio_all``
+    over all trials (None where a side has no value, e.g. no success or no step count)."""
     by = {(c["scenario"], c["method"]): c for c in cells}
     out = []
     for c in cells:
@@ -759,7 +748,7 @@ def run_bench(
             nonlocal failed
             failed += not rec["success"]
             records.append(rec)
-            log.write(json.dumps(rec) + "\n")
+            log.write(dumps(rec) + "\n")
             log.flush()
             bar.update()
             bar.set_postfix(failed=failed, refresh=False)
@@ -800,7 +789,7 @@ def build_summary(records: Sequence[dict], scenarios: Iterable[str], methods: Se
              for lab in scenarios for m in methods]
     conf = asdict(settings)
     conf["workers"] = workers
-    return _clean({
+    return jsonable({
         "command": command or "run_bench(...)",
         "settings": conf,
         "methods": {m: METHODS[m].description for m in methods},
@@ -818,8 +807,8 @@ def write_outputs(out: FilePath, records: Sequence[dict], summary: dict) -> dict
     names = {"runs": "runs.jsonl", "summary_json": "summary.json", "summary_md": "summary.md"}
     files = {k: out / v for k, v in names.items()}
     tmp = out / "runs.jsonl.tmp"
-    tmp.write_text("".join(json.dumps(r) + "\n" for r in records))
+    tmp.write_text("".join(dumps(r) + "\n" for r in records))
     os.replace(tmp, files["runs"])
-    files["summary_json"].write_text(json.dumps(summary, indent=1) + "\n")
+    files["summary_json"].write_text(dumps(summary, indent=1) + "\n")
     files["summary_md"].write_text(render_markdown(summary))
     return files

@@ -413,7 +413,7 @@ def _tree_stats(ob: Any, ss: Any, planner: str, planner_obj: Any, stats: dict) -
         ss.getPlannerData(data)
         stats["tree_nodes"] = int(data.numVertices())
     iterations = getattr(planner_obj, "numIterations", None)
-    stats["rrt_steps"] = int(iterations()) if iterations is not None else 0
+    stats["rrt_steps"] = int(iterations()) if iterations is not None else None  # no count, not 0
 
 
 def plan_ompl(
@@ -459,9 +459,9 @@ def plan_ompl(
     -------
     PlanResult
         ``stats`` holds ``method`` ("ompl-<planner>"), ``seed``, ``rrt_steps`` (the planner's
-        iterations where OMPL exposes them: RRT* and BIT*; else 0), ``tree_nodes`` (vertices of
-        OMPL's planner data; 0 for AORRTC, whose planner data is empty, and for BIT*, whose
-        planner data is not read because reading it leaks the space in ompl 2.0.1),
+        iterations where OMPL exposes them: RRT* and BIT*; else None once it has planned),
+        ``tree_nodes`` (vertices of OMPL's planner data; 0 for AORRTC, whose planner data is empty,
+        and for BIT*, whose planner data is not read because reading it leaks the space in ompl 2.0.1),
         ``ompl_status``, ``check_spacing_m``, ``axle_spacing_m``, ``ompl_segment_m`` (OMPL's
         longest valid segment, which should equal ``axle_spacing_m``), ``plan_time_s`` (OMPL's
         solve), ``simplify_time_s``, ``total_time_s`` and ``stop_reason``; on success also

@@ -5,13 +5,13 @@ Failure is a status, never a different return type (as in OMPL's planner contrac
 
 from __future__ import annotations
 
-import json
 from dataclasses import dataclass, field
 from enum import Enum
 from pathlib import Path as FilePath
 
 import numpy as np
 
+from parkplan.jsonio import dumps
 from parkplan.poses import wrap_array
 
 #: Labels of ``Path.source``: which planner part produced each step.
@@ -153,17 +153,6 @@ class PlanResult:
         return out
 
     def save(self, path: str | FilePath) -> None:
-        """Write the plan as JSON."""
-        FilePath(path).write_text(json.dumps(self.to_dict(), indent=1, default=_jsonable) + "\n")
-
-
-def _jsonable(value):
-    if isinstance(value, (np.integer,)):
-        return int(value)
-    if isinstance(value, (np.floating,)):
-        return float(value)
-    if isinstance(value, np.ndarray):
-        return value.tolist()
-    if isinstance(value, Enum):
-        return value.value
-    raise TypeError(f"not JSON serialisable: {type(value).__name__}")
+        """Write the plan as strict JSON: non-finite numbers (an angle or gap that does not exist,
+        the clearance with no obstacle) as ``null``."""
+        FilePath(path).write_text(dumps(self.to_dict(), indent=1) + "\n")

@@ -25,6 +25,7 @@ from typing import Any
 import numpy as np
 import shapely
 
+from parkplan.jsonio import dumps
 from parkplan.poses import wrap
 from parkplan.vehicle import Vehicle
 
@@ -108,8 +109,8 @@ class Scenario:
         return out
 
     def save(self, path: str | Path) -> None:
-        """Write the scenario as JSON."""
-        Path(path).write_text(json.dumps(self.to_dict(), indent=1) + "\n")
+        """Write the scenario as strict JSON (a non-finite number in ``meta`` as ``null``)."""
+        Path(path).write_text(dumps(self.to_dict(), indent=1) + "\n")
 
 
 def _number(value: Any, where: str) -> float:
