@@ -92,7 +92,14 @@ class PlannerSettings:
 
 
 def _rng(seed: int | np.random.Generator | None) -> np.random.Generator:
-    return seed if isinstance(seed, np.random.Generator) else np.random.default_rng(seed)
+    """The generator of ``seed``: a non-negative int, a Generator (used as is) or None (fresh entropy)."""
+    if seed is None or isinstance(seed, np.random.Generator):
+        return np.random.default_rng(seed)  # a Generator comes back unaltered
+    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)):
+        raise TypeError(f"seed: must be a non-negative integer, a numpy Generator or None, got {seed!r}")
+    if seed < 0:
+        raise ValueError(f"seed: must be a non-negative integer, got {seed!r}")
+    return np.random.default_rng(seed)
 
 
 def _fail(status: Status, stats: dict, **kw) -> PlanResult:
@@ -267,7 +274,7 @@ def plan(
     settings : PlannerSettings, optional
         Method, stopping rule, budgets and tolerances.
     seed : int or numpy.random.Generator, optional
-        Source of all randomness.
+        Source of all randomness: a non-negative int, a Generator, or None for fresh entropy.
     checker : CollisionChecker, optional
         Reuse a checker (see :class:`ParkingPlanner`).
 
@@ -304,6 +311,8 @@ def _search(planner: ParkingPlanner, rng, stats: dict) -> PlanResult:
     ptr, steps = 0, 0
     ts = time.perf_counter()
     status, reason = None, ""
+    point = s.method == "rrt"  # basic RRT's "target tree" is the goal pose alone
+    miss = "goal not reached" if point else "no connection"
     while status is None:
         n = min(s.batch_steps, s.max_steps - steps)
         tree.reserve(n)
@@ -318,11 +327,11 @@ def _search(planner: ParkingPlanner, rng, stats: dict) -> PlanResult:
         )  # fmt: skip
         steps += ran
         if best[0] >= 0:
-            status, reason = Status.SUCCESS, "connected to the target tree"
+            status, reason = Status.SUCCESS, "reached the goal" if point else "connected to the target tree"
         elif steps >= s.max_steps:
-            status, reason = Status.STEP_BUDGET_EXHAUSTED, f"no connection within {s.max_steps} steps"
+            status, reason = Status.STEP_BUDGET_EXHAUSTED, f"{miss} within {s.max_steps} steps"
         elif time.perf_counter() - ts > s.time_limit_s:
-            status, reason = Status.TIME_BUDGET_EXHAUSTED, f"no connection within {s.time_limit_s:g} s"
+            status, reason = Status.TIME_BUDGET_EXHAUSTED, f"{miss} within {s.time_limit_s:g} s"
     stats["plan_time_s"] = time.perf_counter() - ts
     stats["rrt_steps"] = steps
     stats["tree_nodes"] = tree.count
