@@ -1,17 +1,30 @@
 """Command-line interface: ``parkplan plan``, ``scenario``, ``bench``, ``figures``.
 
-Bad input ends with one line ``error: <field>: <problem>`` and exit status 2; a plan that fails
-(or fails verification) exits with status 1.
+Bad input ends with one line ``error: <field>: <problem>`` and exit status 2, click's own usage
+errors included, and output paths are checked before any planning; a plan that fails (or fails
+verification), or a bench whose every trial raised, exits with status 1.
 """
 
 from __future__ import annotations
 
+import os
 import sys
+from pathlib import Path
 
 import click
 
 from parkplan.scenario import SLOT_KINDS, Scenario, ScenarioError
 from parkplan.sources import load_source
+
+#: Picture formats ``--plot`` accepts (by extension; none means PNG, as matplotlib does).
+PLOT_FORMATS = ("png", "svg", "pdf", "jpg", "jpeg", "eps", "ps", "tif", "tiff")
+
+#: Kernel loading slower than this [s] was probably compilation: only then say so.
+SLOW_LOAD_S = 5.0
+
+#: click >= 8.2 shows the help of a bare ``parkplan`` through this usage error: keep it so.
+_SHOW_HELP = tuple(getattr(click.exceptions, n) for n in ("NoArgsIsHelpError",)
+                   if hasattr(click.exceptions, n))  # fmt: skip
 
 
 class InputError(click.ClickException):
@@ -23,6 +36,96 @@ class InputError(click.ClickException):
         click.echo(f"error: {self.message}", err=True)
 
 
+def _usage_line(err: click.UsageError) -> str:
+    """click's usage error as ``<option>: <problem>`` (the field first, as for every bad input)."""
+    if isinstance(err, click.MissingParameter) and err.param is not None:
+        what = "option" if isinstance(err.param, click.Option) else "argument"
+        return f"{_param_name(err.param)}: missing (a required {what})"
+    if isinstance(err, click.BadParameter):
+        name = err.param_hint if isinstance(err.param_hint, str) else None
+        name = name or (_param_name(err.param) if err.param is not None else "value")
+        return f"{name}: {_plain(err.message)}"
+    if isinstance(err, click.NoSuchOption):
+        maybe = f" (did you mean {' or '.join(sorted(err.possibilities))}?)" if err.possibilities else ""
+        return f"{err.option_name}: no such option{maybe}"
+    if isinstance(err, click.BadOptionUsage):
+        return f"{err.option_name}: {_plain(err.message.replace(f'Option {err.option_name!r} ', ''))}"
+    unknown_command = getattr(click.exceptions, "NoSuchCommand", ())  # click >= 8.2
+    field = "command" if unknown_command and isinstance(err, unknown_command) else "arguments"
+    return f"{field}: {_plain(err.message)}"
+
+
+def _plain(message: str) -> str:
+    """click's sentence as this module's problems read: lower case first, no full stop."""
+    message = message.rstrip(".")
+    return message[:1].lower() + message[1:] if message[1:2].islower() else message
+
+
+def _param_name(param: click.Parameter) -> str:
+    return max(param.opts, key=len) if isinstance(param, click.Option) else param.human_readable_name
+
+
+class _OneLineErrors:
+    """Mixin: click's own usage errors (bad choice, out of range, missing option) in the one-line
+    ``error: <option>: <problem>`` form, exit status 2, like the checks of this module."""
+
+    def make_context(self, info_name, args, parent=None, **extra):
+        try:
+            return super().make_context(info_name, args, parent, **extra)
+        except _SHOW_HELP:
+            raise
+        except click.UsageError as err:
+            raise InputError(_usage_line(err)) from None
+
+    def resolve_command(self, ctx, args):
+        try:
+            return super().resolve_command(ctx, args)
+        except click.UsageError as err:
+            raise InputError(_usage_line(err)) from None
+
+
+class _Command(_OneLineErrors, click.Command):
+    pass
+
+
+class _Group(_OneLineErrors, click.Group):
+    command_class = _Command
+
+
+def _check_out_file(option: str, path: str) -> None:
+    """Fail before any work if ``path`` cannot be written: no such folder, a folder, no permission."""
+    p = Path(path)
+    folder = p.parent
+    if p.is_dir():
+        raise InputError(f"{option}: {path} is a folder, not a file")
+    if not folder.is_dir():
+        raise InputError(f"{option}: folder {folder} does not exist")
+    if not os.access(folder, os.W_OK | os.X_OK) or (p.exists() and not os.access(p, os.W_OK)):
+        raise InputError(f"{option}: {path} cannot be written (permission denied)")
+
+
+def _plot_file(path: str) -> str:
+    """The file ``--plot`` writes (``.png`` added without an extension), checked up front."""
+    ext = Path(path).suffix.lower().lstrip(".")
+    if not ext:
+        path += ".png"
+    elif ext not in PLOT_FORMATS:
+        raise InputError(f"--plot: unsupported picture format .{ext} "
+                         f"(use {', '.join('.' + f for f in PLOT_FORMATS)})")
+    _check_out_file("--plot", path)
+    return path
+
+
+def _make_out_dir(option: str, path: str) -> None:
+    """Create the output folder ``path`` (and its parents) now, so that a bad one fails before any work."""
+    try:
+        Path(path).mkdir(parents=True, exist_ok=True)
+    except OSError as err:
+        raise InputError(f"{option}: cannot create folder {path} ({err.strerror})") from None
+    if not os.access(path, os.W_OK | os.X_OK):
+        raise InputError(f"{option}: folder {path} cannot be written (permission denied)")
+
+
 def load_target(target: str, fmt: str | None = None, vehicle: str | None = None,
                 max_steer_deg: float | None = None) -> Scenario:
     """:func:`parkplan.sources.load_source`, with bad input as a one-line error (exit status 2)."""
@@ -32,7 +135,7 @@ def load_target(target: str, fmt: str | None = None, vehicle: str | None = None,
         raise InputError(str(err)) from None
 
 
-@click.group()
+@click.group(cls=_Group)
 @click.version_option(package_name="parkplan")
 def main() -> None:
     """Plan collision-free parking manoeuvres (Feng et al., model-based RRT with imagination)."""
@@ -44,7 +147,8 @@ def main() -> None:
               help="model: target tree (imagination); rrt: basic RRT to the goal point.")
 @click.option("--stop", type=click.Choice(["paper", "early"]), default="paper", show_default=True,
               help="paper: check after every 1000 steps; early: stop at the first connection.")
-@click.option("--seed", type=int, default=0, show_default=True, help="Random seed.")
+@click.option("--seed", type=click.IntRange(min=0), default=0, show_default=True,
+              help="Random seed (a non-negative integer).")
 @click.option("--max-steps", type=click.IntRange(min=1), default=None, help="RRT step budget.")
 @click.option("--time-limit", type=click.FloatRange(min=0, min_open=True), default=None,
               help="Time budget [s].")
@@ -56,16 +160,22 @@ def main() -> None:
 @click.option("--slot", type=click.Choice(SLOT_KINDS), default=None,
               help="Slot kind, overriding the file's and the classifier's.")
 @click.option("--out", type=click.Path(dir_okay=False), default=None, help="Write the plan as JSON.")
-@click.option("--plot", type=click.Path(dir_okay=False), default=None, help="Write a picture (PNG/SVG).")
+@click.option("--plot", type=click.Path(dir_okay=False), default=None,
+              help="Write a picture: .png (also without an extension), .svg, .pdf, .jpg, .eps, .ps or .tif.")
 def plan(target, method, stop, seed, max_steps, time_limit, fmt, vehicle, max_steer_deg, slot, out,
          plot) -> None:
-    """Plan, verify and summarise: TARGET is perpendicular, parallel, echelon or a scenario file."""
+    """Plan, verify and summarise: TARGET is perpendicular, parallel, echelon, a scenario file
+    (.json) or a TPCAP case (.csv, read with the TPCAP car)."""
     from dataclasses import replace
 
     from parkplan.planner import PlannerSettings, warm_up
     from parkplan.planner import plan as run_plan
     from parkplan.verify import verify_result
 
+    if out:
+        _check_out_file("--out", out)
+    if plot:
+        plot = _plot_file(plot)
     scenario = load_target(target, fmt, vehicle, max_steer_deg)
     if slot is not None:  # the same path as a file's ``slot``: the kind is not classified
         scenario = replace(scenario, slot=slot)
@@ -105,22 +215,30 @@ def _summary(scenario: Scenario, result, check, load_s: float | None = None) -> 
     click.echo(f"scenario   {scenario.name} ({kind}{how})")
     click.echo(f"method     {st.get('method')} (stop rule: {st.get('stop')})")
     click.echo(f"status     {result.status.value}: {st.get('stop_reason', '')}")
+    point = st.get("method") == "rrt"  # basic RRT: the "target tree" is the goal pose alone
+    target = "goal point (basic RRT)" if point else (
+        f"target tree {st.get('target_lines', 0)} lines / {st.get('target_nodes', 0)} nodes")
     click.echo(f"steps      {st.get('rrt_steps', 0)} RRT steps, {st.get('tree_nodes', 0)} tree nodes, "
-               f"target tree {st.get('target_lines', 0)} lines / {st.get('target_nodes', 0)} nodes")
+               f"{target}")
     ms = {k: 1e3 * st.get(k, 0.0) for k in ("total_time_s", "tree_time_s", "plan_time_s", "smooth_time_s")}
-    click.echo(f"time       {ms['total_time_s']:.1f} ms total (target tree {ms['tree_time_s']:.1f} ms, "
+    prep = "goal point" if point else "target tree"
+    click.echo(f"time       {ms['total_time_s']:.1f} ms total ({prep} {ms['tree_time_s']:.1f} ms, "
                f"search {ms['plan_time_s']:.1f} ms, smoothing {ms['smooth_time_s']:.1f} ms)")
     if load_s is not None:
-        click.echo(f"           and before it {1e3 * load_s:.0f} ms, once per process, to load the kernels "
-                   "(the first run after installing compiles them)")
+        hint = " (the first run after installing compiles them)" if load_s > SLOW_LOAD_S else ""
+        click.echo(f"           and before it {1e3 * load_s:.0f} ms, once per process, to load the "
+                   f"kernels{hint}")
     if result.path is not None:
         p = result.path
         rrt = int((p.source == 0).sum())
-        click.echo(f"path       {p.length:.2f} m, {p.n_steps} steps ({rrt} RRT + {p.n_steps - rrt} target "
-                   f"tree), {p.cusps_text}, max steering change {p.max_steer_change:.3f} rad")
+        tail = "" if point else f" + {p.n_steps - rrt} target tree"
+        click.echo(f"path       {p.length:.2f} m, {p.n_steps} steps ({rrt} RRT{tail}), {p.cusps_text}, "
+                   f"max steering change {p.max_steer_change:.3f} rad")
     if check is not None:
         verdict = "passed" if check.ok else "FAILED: " + "; ".join(check.violations[:3])
-        click.echo(f"verifier   {verdict} (min clearance {check.min_clearance:.3f} m, "
+        gap = check.min_clearance
+        clear = f"{gap:.3f} m" if gap < float("inf") else "unbounded: nothing to hit"
+        click.echo(f"verifier   {verdict} (min clearance {clear}, "
                    f"end error {check.end_error_xy:.3f} m / {check.end_error_yaw:.4f} rad)")
 
 
@@ -130,6 +248,7 @@ def _summary(scenario: Scenario, result, check, load_s: float | None = None) -> 
 @click.option("--vehicle", type=click.Choice(["default", "tpcap"]), default=None, help="Vehicle preset.")
 def scenario(name, out, vehicle) -> None:
     """Write a built-in scenario (or convert a TPCAP CSV) to a scenario JSON file."""
+    _check_out_file("--out", out)
     sc = load_target(name, None, vehicle)
     sc.save(out)
     click.echo(f"scenario {sc.name} written to {out} ({len(sc.obstacles)} obstacles)")
@@ -141,9 +260,11 @@ def scenario(name, out, vehicle) -> None:
 @click.option("--tpcap", "tpcap_dir", type=click.Path(), default=None,
               help="Add every CaseN.csv in this folder (alone unless --scenarios is given).")
 @click.option("--methods", default="rrt,model", show_default=True,
-              help="Comma list of rrt, model, hybrid-astar.")
+              help="Comma list of rrt, model, hybrid-astar and, with the ompl extra, ompl-rrtconnect, "
+                   "ompl-rrtstar, ompl-bitstar, ompl-aorrtc.")
 @click.option("--trials", type=int, default=200, show_default=True, help="Trials per scenario and method.")
-@click.option("--seed", type=int, default=0, show_default=True, help="Seed of trial 0; trial i has seed + i.")
+@click.option("--seed", type=click.IntRange(min=0), default=0, show_default=True,
+              help="Seed of trial 0 (a non-negative integer); trial i has seed + i.")
 @click.option("--stop", type=click.Choice(["paper", "early"]), default="paper", show_default=True,
               help="paper: check after every 1000 steps; early: stop at the first connection.")
 @click.option("--max-steps", type=int, default=None, help="Step budget of every method (default: its own).")
@@ -177,19 +298,46 @@ def bench(scenarios, tpcap_dir, methods, trials, seed, stop, max_steps, time_lim
     explicit = ctx.get_parameter_source("scenarios") is not click.core.ParameterSource.DEFAULT
     targets = [s.strip() for s in scenarios.split(",") if s.strip()] if explicit or not tpcap_dir else []
     chosen = _bench_scenarios(targets, tpcap_dir, max_steer_deg)
-    settings = BenchSettings(trials=trials, seed=seed, stop=stop, max_steps=max_steps,
-                             time_limit_s=time_limit, workers=workers)
+    try:
+        settings = BenchSettings(trials=trials, seed=seed, stop=stop, max_steps=max_steps,
+                                 time_limit_s=time_limit, workers=workers)
+    except ValueError as err:  # its messages start with the field's name
+        name, problem = str(err).split(":", 1)
+        option = {"time_limit_s": "--time-limit"}.get(name, "--" + name.replace("_", "-"))
+        raise InputError(f"{option}:{problem}") from None
+    _make_out_dir("--out", out)
     command = _bench_command(ctx.params, explicit)
     report = run_bench(chosen, names, settings, out, progress=sys.stderr.isatty(), command=command)
     n = len(report.records)
     ok = sum(r["success"] for r in report.records)
     click.echo(f"{n} trials in {report.summary['wall_time_s']:.1f} s: {ok} succeeded, {n - ok} failed; "
                f"wrote {', '.join(str(p) for p in report.files.values())}")
+    cells = {(c["scenario"], c["method"]): c for c in report.summary["cells"]}
     for r in report.summary["ratios"]:
-        if r["time_ratio"] is not None:
-            paper = f" (paper {r['paper_time_ratio']:.1f})" if r["paper_time_ratio"] else ""
-            click.echo(f"{r['scenario']}: {r['method']}/{r['base']} average time {r['time_ratio']:.1f}"
-                       f"{paper}, average steps {r['steps_ratio']:.1f}")
+        click.echo(_ratio_line(r, cells[(r["scenario"], r["method"])], cells[(r["scenario"], r["base"])]))
+    errors = [r for r in report.records if r["status"] == "error"]
+    if errors and len(errors) == n:
+        click.echo(f"error: every trial raised an error, the first: {errors[0]['error']}", err=True)
+        sys.exit(1)
+
+
+def _ratio_line(r: dict, cell: dict, base: dict) -> str:
+    """One scenario's ratio to the base method: over all trials (failed ones with what they spent,
+    the meaningful one when a method fails often), then over the successful trials only."""
+
+    def num(value: float | None) -> str:
+        return "–" if value is None else f"{value:.1f}"
+
+    def paper(value: float | None) -> str:
+        return f" (paper {value:.1f})" if value else ""
+
+    head = f"{r['scenario']}: {r['method']}/{r['base']}"
+    line = (f"{head} average time {num(r['time_ratio_all'])}{paper(r['paper_time_ratio'])}, "
+            f"average steps {num(r['steps_ratio_all'])}{paper(r['paper_steps_ratio'])} over all trials")
+    none = [c["method"] for c in (cell, base) if c["successes"] == 0]
+    if none:
+        return line + f"; no ratio over successes: {' and '.join(none)} succeeded in no trial"
+    return line + f"; over successes only {num(r['time_ratio'])} and {num(r['steps_ratio'])}"
 
 
 def _bench_scenarios(targets: list[str], tpcap_dir: str | None, max_steer_deg: float | None = None) -> dict:
@@ -236,7 +384,8 @@ def _bench_command(params: dict, scenarios_given: bool) -> str:
 @main.command()
 @click.option("--out", type=click.Path(file_okay=False), default="figures", show_default=True,
               help="Directory for the PNG (and SVG) files.")
-@click.option("--seed", type=int, default=0, show_default=True, help="First seed of the seeded runs.")
+@click.option("--seed", type=click.IntRange(min=0), default=0, show_default=True,
+              help="First seed of the seeded runs (a non-negative integer).")
 @click.option("--no-svg", is_flag=True, help="PNG only.")
 @click.option("--comparison", is_flag=True,
               help="Instead: every installed planner's path on each built-in lot (comparison_<lot>.png).")
@@ -244,6 +393,7 @@ def figures(out, seed, no_svg, comparison) -> None:
     """Draw the paper's figures 3 to 9 from seeded runs (a few minutes: basic RRT is slow)."""
     from parkplan.figures import make_figures
 
+    _make_out_dir("--out", out)  # minutes of planning must not end on a folder that cannot be made
     if comparison:
         from parkplan.comparison import comparison_figure
         from parkplan.figures import scenarios_of_paper
