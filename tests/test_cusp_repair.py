@@ -12,7 +12,9 @@ import dataclasses
 
 import numpy as np
 import pytest
+from click.testing import CliRunner
 
+from parkplan.cli import main
 from parkplan.cusp_repair import RepairSettings, resampled
 from parkplan.lots import builtin_scenario, perpendicular_lot
 from parkplan.planner import ParkingPlanner, PlannerSettings
@@ -101,3 +103,12 @@ def test_resampled_runs_end_at_their_ends_in_whole_steps():
 def test_settings_name_the_bad_field(field, value):
     with pytest.raises(ValueError, match=f"repair.{field}"):
         RepairSettings(**{field: value})
+
+
+def test_the_cli_summary_says_what_the_repair_did(boxed, tmp_path):
+    path = tmp_path / "boxed.json"
+    boxed.save(path)
+    out = CliRunner().invoke(main, ["plan", str(path), "--stop", "early", "--seed", "1"])
+    assert out.exit_code == 0, out.output
+    line = next(x for x in out.output.splitlines() if x.startswith("repair"))
+    assert "following a Hybrid A* route" in line and "->" in line

@@ -212,7 +212,7 @@ def test_blocked_cells_hold_no_free_rear_axle():
 
 def test_kernels_are_compiled_before_the_clock_starts():
     """The warm-up uses the argument types of a real plan, so no plan compiles (or times) a kernel."""
-    ha._compile()
+    ha.load_kernels()
     kernels = [ha._grid_distance, ha._cell, ha._heuristic, ha._children, ha._analytic, ha._integrate]
     before = [len(k.signatures) for k in kernels]
     assert plan_hybrid_astar(echelon_lot()).success

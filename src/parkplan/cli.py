@@ -234,12 +234,26 @@ def _summary(scenario: Scenario, result, check, load_s: float | None = None) -> 
         tail = "" if point else f" + {p.n_steps - rrt} target tree"
         click.echo(f"path       {p.length:.2f} m, {p.n_steps} steps ({rrt} RRT{tail}), {p.cusps_text}, "
                    f"max steering change {p.max_steer_change:.3f} rad")
+    if "repair" in st:
+        click.echo(f"repair     {_repair_text(st)}")
     if check is not None:
         verdict = "passed" if check.ok else "FAILED: " + "; ".join(check.violations[:3])
         gap = check.min_clearance
         clear = f"{gap:.3f} m" if gap < float("inf") else "unbounded: nothing to hit"
         click.echo(f"verifier   {verdict} (min clearance {clear}, "
                    f"end error {check.end_error_xy:.3f} m / {check.end_error_yaw:.4f} rad)")
+
+
+def _repair_text(st: dict) -> str:
+    """One line on the cusp repair (parkplan.cusp_repair): what it did to the direction changes."""
+    a, b = st["repair_cusps"]
+    ms = 1e3 * st.get("repair_time_s", 0.0)
+    what = {
+        "guided": f"{a} -> {b} direction changes, following a Hybrid A* route",
+        "kept": f"{a} direction changes kept: following a Hybrid A* route gave no fewer",
+        "no guide": f"{a} direction changes kept: Hybrid A* found no route within its budget",
+    }[st["repair"]]
+    return f"{what} ({ms:.1f} ms, in the smoothing time)"
 
 
 @main.command()

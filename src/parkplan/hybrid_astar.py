@@ -636,7 +636,7 @@ def plan_hybrid_astar(
     'success'
     """
     s = settings or HybridAStarSettings()
-    _compile()
+    load_kernels()
     t0 = time.perf_counter()
     stats: dict = {"_t0": t0, "method": "hybrid-astar", "expansions": 0, "rrt_steps": 0, "tree_nodes": 0}
     v = scenario.vehicle
@@ -670,7 +670,7 @@ def plan_hybrid_astar(
 
 
 @functools.cache
-def _compile() -> None:
+def load_kernels() -> None:
     """Run every kernel once on a small lot, with the argument types planning uses.
 
     Numba compiles (or loads from its cache) on first use, which takes seconds; doing it here,

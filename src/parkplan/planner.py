@@ -414,8 +414,10 @@ def warm_up() -> float:
     this project's machine; a first-ever run compiles them, 20-60 s). Calling this first keeps
     that one-time cost out of the times a plan reports; the CLI and the benchmarks do.
     """
+    from parkplan.hybrid_astar import load_kernels
     from parkplan.lots import echelon_lot
 
     t0 = time.perf_counter()
     plan(echelon_lot(), PlannerSettings(stop="early"), seed=0)
+    load_kernels()  # the cusp repair's (cusp_repair.py)
     return time.perf_counter() - t0
