@@ -52,8 +52,8 @@ class RepairSettings:
 
     enabled: bool = True
     min_cusps: int = 3
-    max_expansions: int = 5000
-    time_limit_s: float = 0.25
+    max_expansions: int = 20_000
+    time_limit_s: float = 1.0
 
     def __post_init__(self) -> None:
         if int(self.min_cusps) < 1:
