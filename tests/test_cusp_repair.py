@@ -15,7 +15,7 @@ import pytest
 from click.testing import CliRunner
 
 from parkplan.cli import main
-from parkplan.cusp_repair import RepairSettings, resampled
+from parkplan.cusp_repair import RepairSettings, needed, resampled
 from parkplan.lots import builtin_scenario, perpendicular_lot
 from parkplan.planner import ParkingPlanner, PlannerSettings
 from parkplan.verify import verify_result
@@ -98,7 +98,8 @@ def test_resampled_runs_end_at_their_ends_in_whole_steps():
 
 
 @pytest.mark.parametrize(
-    ("field", "value"), [("min_cusps", 0), ("max_expansions", 0), ("time_limit_s", 0.0)]
+    ("field", "value"),
+    [("short_run", 0), ("min_short_runs", 0), ("max_expansions", 0), ("time_limit_s", 0.0)],
 )
 def test_settings_name_the_bad_field(field, value):
     with pytest.raises(ValueError, match=f"repair.{field}"):
@@ -112,3 +113,17 @@ def test_the_cli_summary_says_what_the_repair_did(boxed, tmp_path):
     assert out.exit_code == 0, out.output
     line = next(x for x in out.output.splitlines() if x.startswith("repair"))
     assert "following a Hybrid A* route" in line and "->" in line
+
+
+def _dirs(runs: list[int]) -> np.ndarray:
+    return np.concatenate([np.full(n, 1 if i % 2 == 0 else -1) for i, n in enumerate(runs)])
+
+
+def test_it_runs_on_a_shuffle_not_on_a_many_point_turn():
+    s = RepairSettings()
+    shuffle = _dirs([11, 1, 1, 1, 2, 1, 108, 60])  # the RRT part, then the tree line
+    turn = _dirs([280, 31, 18, 14, 49, 32, 60])  # a long route's five-point turn
+    assert needed(shuffle, 125, s)
+    assert not needed(turn, 424, s)
+    assert not needed(shuffle, 125, RepairSettings(enabled=False))
+    assert not needed(_dirs([11, 1, 108, 60]), 120, s)  # one short run is not a shuffle

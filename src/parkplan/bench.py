@@ -74,7 +74,7 @@ RECORD_FIELDS = (
     "steps", "tree_nodes", "tree_time_s", "plan_time_s", "smooth_time_s", "total_time_s", "wall_time_s",
     "path_steps", "path_length_m", "cusps", "cusps_in_slot", "min_clearance_m", "max_steer_change_rad",
     "end_error_xy_m", "end_error_yaw_rad", "violations",
-    "rrt_mean_abs_steer_change_before", "rrt_mean_abs_steer_change_after",
+    "rrt_mean_abs_steer_change_before", "rrt_mean_abs_steer_change_after", "repair", "repair_cusps",
 )  # fmt: skip
 
 #: Record fields that vary from run to run of the same seed.
@@ -307,6 +307,7 @@ def _fill_result(rec: dict, scenario: Scenario, result: PlanResult, smooths: boo
         "status": result.status.value, "stop_reason": st.get("stop_reason"),
         "steps": st.get("rrt_steps"), "tree_nodes": st.get("tree_nodes"),
         **{k: st.get(k) for k in ("tree_time_s", "plan_time_s", "smooth_time_s", "total_time_s")},
+        "repair": st.get("repair"), "repair_cusps": st.get("repair_cusps"),  # cusp_repair.py; None: not run
     })  # fmt: skip
     if result.path is None:
         return

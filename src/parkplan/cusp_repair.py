@@ -4,9 +4,10 @@ Ours, beyond the paper. Where the way from the start to the target tree needs a 
 found only by turning the car on the spot (greedy point pursuit's forward-reverse-forward motions
 of 0.1 m), neither pass of the smoother removes that: both follow the RRT's route and only
 shortcut it. When the smoothed RRT part (its junction with the target-tree line included) still
-changes direction at least ``min_cusps`` times, :func:`repair` asks Hybrid A*
+shuffles (:func:`needed`: two or more inner runs of at most 0.3 m), :func:`repair` asks Hybrid A*
 (:mod:`parkplan.hybrid_astar`, same collision model) for a route from the start to the junction
-pose, within a small budget, and gives it to the cusp pass (:mod:`parkplan.cusp_pass`) as one more
+pose, within an expansion budget (which binds before the time limit, so the same seed gives the
+same path), and gives it to the cusp pass (:mod:`parkplan.cusp_pass`) as one more
 reference from the start. The pass follows it with point pursuit, motion by motion, so every motion
 is still one of point pursuit's, checked for collision, and keeps the path only if the whole path
 then changes direction less often, within the cusp pass's length allowance. Otherwise the smoothed
@@ -15,6 +16,9 @@ path stays as it was.
 It runs for the model-based planner only; basic RRT, the paper's baseline, keeps the paper's
 smoothing. On the three built-in lots the RRT part changes direction at most once (all 200 seeds
 of each stopping rule), so it never runs there.
+
+Budget: Hybrid A* here takes about 50 us per expansion, so the default 10,000 expansions cost at
+most about half a second, spent only on a path that shuffles.
 """
 
 from __future__ import annotations
@@ -41,23 +45,29 @@ class RepairSettings:
     ----------
     enabled : bool
         Repair at all.
-    min_cusps : int
-        Direction changes of the smoothed RRT part (with its junction) from which it is tried: a
-        way in that backs up once and then reverses into the slot has two.
+    short_run, min_short_runs : int
+        It is tried where the smoothed RRT part (with its junction) has at least ``min_short_runs``
+        runs of one direction, not the first or the last, of at most ``short_run`` motions: the
+        shuffle of a car turned on the spot. A many-point turn of longer runs (which a long route
+        may need to turn round) does not count: Hybrid A* would take hundreds of milliseconds there
+        to save a direction change or two.
     max_expansions : int
         Hybrid A*'s expansion budget for the guide.
     time_limit_s : float
-        Hybrid A*'s time budget for the guide [s].
+        Hybrid A*'s time budget for the guide [s]: a safety net; the expansion budget is meant to
+        bind first, since a time limit would make the path depend on the machine's speed.
     """
 
     enabled: bool = True
-    min_cusps: int = 3
-    max_expansions: int = 20_000
-    time_limit_s: float = 1.0
+    short_run: int = 3
+    min_short_runs: int = 2
+    max_expansions: int = 10_000
+    time_limit_s: float = 5.0
 
     def __post_init__(self) -> None:
-        if int(self.min_cusps) < 1:
-            raise ValueError(f"repair.min_cusps: must be at least 1, got {self.min_cusps!r}")
+        for name in ("short_run", "min_short_runs"):
+            if int(getattr(self, name)) < 1:
+                raise ValueError(f"repair.{name}: must be at least 1, got {getattr(self, name)!r}")
         if int(self.max_expansions) < 1:
             raise ValueError(f"repair.max_expansions: must be at least 1, got {self.max_expansions!r}")
         if not self.time_limit_s > 0:
@@ -65,8 +75,13 @@ class RepairSettings:
 
 
 def needed(directions: np.ndarray, n_smooth: int, settings: RepairSettings) -> bool:
-    """Does the RRT part (motions ``[0, n_smooth)`` and the junction) change direction often enough?"""
-    return settings.enabled and direction_changes(directions[: n_smooth + 1]) >= settings.min_cusps
+    """Does the RRT part (motions ``[0, n_smooth)`` and the junction) shuffle: at least
+    ``min_short_runs`` runs of one direction, not its first or last, of at most ``short_run`` motions?"""
+    if not settings.enabled:
+        return False
+    d = directions[: n_smooth + 1]
+    runs = np.diff(np.r_[0, np.flatnonzero(np.diff(d)) + 1, len(d)])
+    return int(np.count_nonzero(runs[1:-1] <= settings.short_run)) >= settings.min_short_runs
 
 
 def guide(

@@ -27,8 +27,8 @@ uniform over the scenario bounds (or, without bounds, the region of :mod:`parkpl
 routes over five car lengths half of them near the tree's frontier, the route guide there),
 rejected while in collision (at most ``sample_tries`` tries).
 
-Beyond the paper, for the model-based method only: where the smoothed RRT part still changes
-direction three times or more, :mod:`parkplan.cusp_repair` gives the smoother's cusp pass a
+Beyond the paper, for the model-based method only: where the smoothed RRT part still shuffles
+(short runs forward and back), :mod:`parkplan.cusp_repair` gives the smoother's cusp pass a
 Hybrid A* route to follow (``settings.repair``); it never runs on the three built-in lots.
 """
 
