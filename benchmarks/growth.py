@@ -211,7 +211,7 @@ def _plot(steps, nn, obst, dist, plain, out: Path) -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, axes = plt.subplots(1, 3, figsize=(14, 4.2), dpi=120)
+    fig, axes = plt.subplots(1, 3, figsize=(15, 6.2), dpi=120)
     n, us = zip(*steps, strict=True)
     axes[0].plot(n, us, "o-", label="whole step (average so far)")
     axes[0].plot(*zip(*nn, strict=True), "s--", label="nearest-neighbour query")
@@ -221,10 +221,10 @@ def _plot(steps, nn, obst, dist, plain, out: Path) -> None:
     for ax, rows, xl, title in ((axes[1], obst, "obstacles in the lot", "vs obstacle count"),
                                 (axes[2], dist, "start to slot [m]", "vs start distance")):  # fmt: skip
         x = [r["label"] for r in rows]
-        ax.plot(x, [1e3 * r["median_s"] for r in rows], "o-", label="search + smoothing, median")
-        ax.plot(x, [1e3 * r["p95_s"] for r in rows], "s--", label="search + smoothing, 95th pct")
-        ax.plot(x, [1e3 * r["prepare_s"] for r in rows], "^:", label="prepare (collision model + tree)")
-        ax.plot(x, [1e3 * r["total_median_s"] for r in rows], "D-", label="fresh problem, all of it, median")
+        ax.plot(x, [1e3 * r["median_s"] for r in rows], "o-", label="search + smooth, median")
+        ax.plot(x, [1e3 * r["p95_s"] for r in rows], "s--", label="search + smooth, p95")
+        ax.plot(x, [1e3 * r["prepare_s"] for r in rows], "^:", label="prepare (model + tree)")
+        ax.plot(x, [1e3 * r["total_median_s"] for r in rows], "D-", label="fresh problem (all), median")
         ax.set(
             xscale="log",
             yscale="log",
@@ -235,14 +235,14 @@ def _plot(steps, nn, obst, dist, plain, out: Path) -> None:
         if rows is dist:
             x = [r["label"] for r in plain]
             ax.plot(x, [1e3 * r["median_s"] for r in plain], "o-", color="0.6",
-                    label="search + smoothing, median, no route guide")  # fmt: skip
+                    label="no route guide: search + smooth, median")  # fmt: skip
             ax.plot(x, [1e3 * r["p95_s"] for r in plain], "s--", color="0.6",
-                    label="search + smoothing, 95th pct, no route guide")  # fmt: skip
+                    label="no route guide: search + smooth, p95")  # fmt: skip
             ax.plot(x, [1e3 * rows[0]["median_s"] * d / x[0] for d in x], ":", color="k", lw=0.8,
-                    label="proportional to distance, from search + smoothing at 10 m")  # fmt: skip
+                    label="proportional from 10 m (search + smooth)")  # fmt: skip
             ax.plot(x, [1e3 * rows[0]["total_median_s"] * d / x[0] for d in x], ":", color="tab:red", lw=0.8,
-                    label="proportional to distance, from the fresh problem at 10 m")  # fmt: skip
-        ax.legend(fontsize=7)
+                    label="proportional from 10 m (fresh problem)")  # fmt: skip
+        ax.legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.13), ncol=2 if rows is dist else 1)
     fig.tight_layout()
     fig.savefig(out)
 

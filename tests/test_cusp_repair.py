@@ -99,7 +99,8 @@ def test_resampled_runs_end_at_their_ends_in_whole_steps():
 
 @pytest.mark.parametrize(
     ("field", "value"),
-    [("short_run", 0), ("min_short_runs", 0), ("max_expansions", 0), ("time_limit_s", 0.0)],
+    [("short_run", 0), ("min_short_runs", 0), ("start_expansions", 0), ("max_expansions", 0),
+     ("time_limit_s", 0.0)],
 )
 def test_settings_name_the_bad_field(field, value):
     with pytest.raises(ValueError, match=f"repair.{field}"):
@@ -127,3 +128,11 @@ def test_it_runs_on_a_shuffle_not_on_a_many_point_turn():
     assert not needed(turn, 424, s)
     assert not needed(shuffle, 125, RepairSettings(enabled=False))
     assert not needed(_dirs([11, 1, 108, 60]), 120, s)  # one short run is not a shuffle
+
+
+def test_the_cli_can_leave_the_repair_out(boxed, tmp_path):
+    path = tmp_path / "boxed.json"
+    boxed.save(path)
+    out = CliRunner().invoke(main, ["plan", str(path), "--stop", "early", "--seed", "1", "--no-repair"])
+    assert out.exit_code == 0, out.output
+    assert not any(x.startswith("repair") for x in out.output.splitlines())

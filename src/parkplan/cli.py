@@ -162,12 +162,15 @@ def main() -> None:
 @click.option("--out", type=click.Path(dir_okay=False), default=None, help="Write the plan as JSON.")
 @click.option("--plot", type=click.Path(dir_okay=False), default=None,
               help="Write a picture: .png (also without an extension), .svg, .pdf, .jpg, .eps, .ps or .tif.")
+@click.option("--no-repair", is_flag=True, default=False,
+              help="Leave out the cusp repair (ours: a Hybrid A* route where the RRT part shuffles).")
 def plan(target, method, stop, seed, max_steps, time_limit, fmt, vehicle, max_steer_deg, slot, out,
-         plot) -> None:
+         plot, no_repair) -> None:
     """Plan, verify and summarise: TARGET is perpendicular, parallel, echelon, a scenario file
     (.json) or a TPCAP case (.csv, read with the TPCAP car)."""
     from dataclasses import replace
 
+    from parkplan.cusp_repair import RepairSettings
     from parkplan.planner import PlannerSettings, warm_up
     from parkplan.planner import plan as run_plan
     from parkplan.verify import verify_result
@@ -184,6 +187,8 @@ def plan(target, method, stop, seed, max_steps, time_limit, fmt, vehicle, max_st
         kw["max_steps"] = max_steps
     if time_limit is not None:
         kw["time_limit_s"] = time_limit
+    if no_repair:
+        kw["repair"] = RepairSettings(enabled=False)
     try:
         settings = PlannerSettings(**kw)
         load_s = warm_up()  # the kernels' one-time load stays out of the plan's reported time

@@ -375,6 +375,7 @@ def _cusp_kernel(
     cusp_steps: int,
     guide_p: np.ndarray,
     guide_d: np.ndarray,
+    guide_at: int,
 ):
     """The cusp pass: greedy, left to right, from the start and then from every cusp.
 
@@ -384,7 +385,7 @@ def _cusp_kernel(
     where it arrived. Without one the path's next run is replayed and the pass goes on from the
     next cusp. The path never exceeds ``n_raw`` motions plus ``cusp_steps`` per direction change
     removed from ``c_raw`` (the raw RRT part's). The invariant of :mod:`parkplan.smoothing` holds.
-    A guide (``guide_d`` not empty) is one more reference, followed from the start only.
+    A guide (``guide_d`` not empty) is one more reference, followed from pose ``guide_at`` only.
     """
     model, mo, pa = borrowed(model), borrowed(mo), borrowed(pa)  # read-only: no reference counting below
     n_s = pa.n_smooth
@@ -402,10 +403,10 @@ def _cusp_kernel(
             allowance = n_raw + cusp_steps * (c_raw - written) - m
             g_k, g_t, g_n = -1, old, 0
             g_p, g_d, g_ks = np.empty((1, 3)), np.empty(0, dtype=np.int64), np.empty(0, dtype=np.int64)
-            if m == 0 and guide_d.shape[0] > 0:
-                g_k, g_t, g_n, g_p, g_d, g_ks, _ = _chain(model, mo, pa, out_p[0], 0, 0, guide_d[0], False,
-                                                          allowance, cusp_steps, old, guide_p, guide_d, work,
-                                                          pinch)  # fmt: skip
+            if pos == guide_at and guide_d.shape[0] > 0:
+                g_k, g_t, g_n, g_p, g_d, g_ks, _ = _chain(model, mo, pa, out_p[m], pos, before, guide_d[0],
+                                                          False, allowance, cusp_steps, old, guide_p, guide_d,
+                                                          work, pinch)  # fmt: skip
             to_beat = g_t if g_k >= 0 else old
             best_k, best_t, best_p, best_d, best_ks = _best_chain(
                 model, mo, pa, out_p[m], pos, before, allowance, cusp_steps, to_beat, work, pinch
@@ -453,11 +454,12 @@ def _changes(d: np.ndarray, before: int, after: int) -> int:
 
 
 def cusp_pass(model, mo, poses, directions, curvatures, n_smooth, goal, tol_xy, tol_yaw, n_raw, c_raw,
-               cusp_steps, guide_poses=None, guide_dirs=None):  # fmt: skip
+               cusp_steps, guide_poses=None, guide_dirs=None, guide_at=0):  # fmt: skip
     """Set up :class:`_Path` for the whole path and run :func:`_cusp_kernel` on its first ``n_smooth``.
 
-    ``guide_poses`` (g, 3) and ``guide_dirs`` (g,): a route from the start to the junction (for
-    example Hybrid A*'s, :mod:`parkplan.cusp_repair`), followed as one more reference from the start.
+    ``guide_poses`` (g, 3) and ``guide_dirs`` (g,): a route from pose ``guide_at`` (the start of one
+    of the path's runs) to the junction, for example Hybrid A*'s (:mod:`parkplan.cusp_repair`),
+    followed as one more reference when the pass stands at that pose.
     """
     if guide_poses is None:
         guide_poses, guide_dirs = np.empty((0, 3)), np.empty(0, dtype=np.int64)
@@ -470,4 +472,4 @@ def cusp_pass(model, mo, poses, directions, curvatures, n_smooth, goal, tol_xy, 
                np.array(compose(*goal, *inverse(*rels[n_smooth]))))
     return _cusp_kernel(model, mo, pa, int(n_raw), int(c_raw), int(cusp_steps),
                         np.ascontiguousarray(guide_poses, dtype=float),
-                        np.ascontiguousarray(guide_dirs, dtype=np.int64))  # fmt: skip
+                        np.ascontiguousarray(guide_dirs, dtype=np.int64), int(guide_at))  # fmt: skip

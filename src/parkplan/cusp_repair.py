@@ -5,20 +5,22 @@ found only by turning the car on the spot (greedy point pursuit's forward-revers
 of 0.1 m), neither pass of the smoother removes that: both follow the RRT's route and only
 shortcut it. When the smoothed RRT part (its junction with the target-tree line included) still
 shuffles (:func:`needed`: two or more inner runs of at most 0.3 m), :func:`repair` asks Hybrid A*
-(:mod:`parkplan.hybrid_astar`, same collision model) for a route from the start to the junction
-pose, within an expansion budget (which binds before the time limit, so the same seed gives the
-same path), and gives it to the cusp pass (:mod:`parkplan.cusp_pass`) as one more
-reference from the start. The pass follows it with point pursuit, motion by motion, so every motion
-is still one of point pursuit's, checked for collision, and keeps the path only if the whole path
-then changes direction less often, within the cusp pass's length allowance. Otherwise the smoothed
-path stays as it was.
+(:mod:`parkplan.hybrid_astar`, same collision model) for a route to the junction pose, first from
+the start with a small budget, then from where the shuffle starts with a larger one (a route from
+the start must cover the whole way, which on a long lot takes more than the budget), each budget
+in expansions (which bind before the time limit, so the same seed gives the same path), and gives
+each route found to the cusp pass (:mod:`parkplan.cusp_pass`) as one more reference from its
+start pose, until one makes the path better. The pass follows it with point pursuit, motion by
+motion, so every motion is still one of point pursuit's, checked for collision, and keeps the path
+only if the whole path then changes direction less often, within the cusp pass's length
+allowance. Otherwise the smoothed path stays as it was.
 
 It runs for the model-based planner only; basic RRT, the paper's baseline, keeps the paper's
 smoothing. On the three built-in lots the RRT part changes direction at most once (all 200 seeds
 of each stopping rule), so it never runs there.
 
-Budget: Hybrid A* here takes about 50 us per expansion, so the default 10,000 expansions cost at
-most about half a second, spent only on a path that shuffles.
+Budget: Hybrid A* here takes about 50 us per expansion, so the default 2,000 + 10,000 expansions
+cost at most about 0.6 s, spent only on a path that shuffles.
 """
 
 from __future__ import annotations
@@ -51,8 +53,10 @@ class RepairSettings:
         shuffle of a car turned on the spot. A many-point turn of longer runs (which a long route
         may need to turn round) does not count: Hybrid A* would take hundreds of milliseconds there
         to save a direction change or two.
-    max_expansions : int
-        Hybrid A*'s expansion budget for the guide.
+    start_expansions, max_expansions : int
+        Hybrid A*'s expansion budgets: for a guide from the path's start, tried first, and for one
+        from where the shuffle starts, tried if the first finds nothing better (a route from the
+        start would on a long lot have to cover the whole way).
     time_limit_s : float
         Hybrid A*'s time budget for the guide [s]: a safety net; the expansion budget is meant to
         bind first, since a time limit would make the path depend on the machine's speed.
@@ -61,6 +65,7 @@ class RepairSettings:
     enabled: bool = True
     short_run: int = 3
     min_short_runs: int = 2
+    start_expansions: int = 2_000
     max_expansions: int = 10_000
     time_limit_s: float = 5.0
 
@@ -68,32 +73,39 @@ class RepairSettings:
         for name in ("short_run", "min_short_runs"):
             if int(getattr(self, name)) < 1:
                 raise ValueError(f"repair.{name}: must be at least 1, got {getattr(self, name)!r}")
-        if int(self.max_expansions) < 1:
-            raise ValueError(f"repair.max_expansions: must be at least 1, got {self.max_expansions!r}")
+        for name in ("start_expansions", "max_expansions"):
+            if int(getattr(self, name)) < 1:
+                raise ValueError(f"repair.{name}: must be at least 1, got {getattr(self, name)!r}")
         if not self.time_limit_s > 0:
             raise ValueError(f"repair.time_limit_s: must be positive, got {self.time_limit_s!r}")
 
 
-def needed(directions: np.ndarray, n_smooth: int, settings: RepairSettings) -> bool:
-    """Does the RRT part (motions ``[0, n_smooth)`` and the junction) shuffle: at least
-    ``min_short_runs`` runs of one direction, not its first or last, of at most ``short_run`` motions?"""
-    if not settings.enabled:
-        return False
+def shuffle_start(directions: np.ndarray, n_smooth: int, settings: RepairSettings) -> int | None:
+    """Where the RRT part (motions ``[0, n_smooth)`` and the junction) starts to shuffle: the first
+    motion of its first inner run of at most ``short_run`` motions, if it has ``min_short_runs`` such
+    runs (not its first or last run); else None."""
     d = directions[: n_smooth + 1]
-    runs = np.diff(np.r_[0, np.flatnonzero(np.diff(d)) + 1, len(d)])
-    return int(np.count_nonzero(runs[1:-1] <= settings.short_run)) >= settings.min_short_runs
+    starts = np.r_[0, np.flatnonzero(np.diff(d)) + 1]
+    runs = np.diff(np.r_[starts, len(d)])
+    short = np.flatnonzero(runs[1:-1] <= settings.short_run) + 1
+    return int(starts[short[0]]) if len(short) >= settings.min_short_runs else None
+
+
+def needed(directions: np.ndarray, n_smooth: int, settings: RepairSettings) -> bool:
+    """Does the RRT part shuffle (:func:`shuffle_start`), with the repair enabled?"""
+    return settings.enabled and shuffle_start(directions, n_smooth, settings) is not None
 
 
 def guide(
-    local: Scenario, checker: CollisionChecker, poses: np.ndarray, n_smooth: int, goal: np.ndarray,
-    settings: RepairSettings,
+    local: Scenario, checker: CollisionChecker, poses: np.ndarray, at: int, n_smooth: int, goal: np.ndarray,
+    expansions: int, time_limit_s: float,
 ) -> tuple[np.ndarray, np.ndarray] | None:  # fmt: skip
-    """Hybrid A*'s route from the path's start to its junction pose, moved so that replaying the rest
-    from it ends exactly at ``goal``: (poses after the start, directions), or None if it found none."""
+    """Hybrid A*'s route from pose ``at`` of the path to its junction pose, moved so that replaying
+    the rest from it ends exactly at ``goal``: (poses after pose ``at``, directions), or None."""
     rel = rest_transforms(poses)[n_smooth]
     target = np.array(compose(*goal, *inverse(*rel)))
-    sub = dataclasses.replace(local, goal=target, slot=None, either_facing=False)
-    hs = HybridAStarSettings(max_expansions=int(settings.max_expansions), time_limit_s=settings.time_limit_s)
+    sub = dataclasses.replace(local, start=poses[at].copy(), goal=target, slot=None, either_facing=False)
+    hs = HybridAStarSettings(max_expansions=int(expansions), time_limit_s=time_limit_s)
     found = plan_hybrid_astar(sub, hs, checker=checker)
     if not found.success or len(found.path.directions) == 0:
         return None
@@ -167,19 +179,32 @@ def repair(
     """
     poses, dirs, kaps, n_smooth = smoothed
     before = direction_changes(dirs)
-    g = guide(local, checker, poses, n_smooth, goal, settings)
-    if g is None:
-        return smoothed, {"repair": "no guide", "repair_cusps": [before, before]}
-    head_p, head_d, head_k = cusp_pass(
-        checker.model, mo, poses, dirs, kaps, n_smooth, goal, tol[0], tol[1], n_raw,
-        int(suffix_changes(raw_dirs, n_raw)[0]),
-        int(round(cusp_length / mo.step)), g[0], g[1],
-    )  # fmt: skip
-    tail_d, tail_k = dirs[n_smooth:], kaps[n_smooth:]
-    new_d = np.concatenate((head_d, tail_d))
-    after = direction_changes(new_d)
-    if after >= before:
-        return smoothed, {"repair": "kept", "repair_cusps": [before, before]}
-    rest = replay(head_p[-1], tail_d, tail_k, mo.step)
-    path = (np.vstack((head_p, rest[1:])), new_d, np.concatenate((head_k, tail_k)), len(head_d))
-    return path, {"repair": "guided", "repair_cusps": [before, after]}
+    at = shuffle_start(dirs, n_smooth, settings)
+    found = False
+    for start, budget in _attempts(at, settings):
+        g = guide(local, checker, poses, start, n_smooth, goal, budget, settings.time_limit_s)
+        if g is None:
+            continue
+        found = True
+        head_p, head_d, head_k = cusp_pass(
+            checker.model, mo, poses, dirs, kaps, n_smooth, goal, tol[0], tol[1], n_raw,
+            int(suffix_changes(raw_dirs, n_raw)[0]), int(round(cusp_length / mo.step)), g[0], g[1], start,
+        )  # fmt: skip
+        tail_d, tail_k = dirs[n_smooth:], kaps[n_smooth:]
+        new_d = np.concatenate((head_d, tail_d))
+        after = direction_changes(new_d)
+        if after < before:
+            rest = replay(head_p[-1], tail_d, tail_k, mo.step)
+            path = (np.vstack((head_p, rest[1:])), new_d, np.concatenate((head_k, tail_k)), len(head_d))
+            return path, {"repair": "guided", "repair_cusps": [before, after]}
+    return smoothed, {"repair": "kept" if found else "no guide", "repair_cusps": [before, before]}
+
+
+def _attempts(at: int | None, settings: RepairSettings) -> list[tuple[int, int]]:
+    """(start pose, expansion budget) of each guide tried, in order: from the path's start with
+    ``start_expansions`` (a short way round an obstacle is cheap to find and keeps the whole path
+    in view), then from where the shuffle starts with ``max_expansions``."""
+    if at is None:
+        return []
+    tries = [(0, int(settings.start_expansions))]
+    return tries + [(at, int(settings.max_expansions))] if at > 0 else [(0, int(settings.max_expansions))]
