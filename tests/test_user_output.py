@@ -14,7 +14,7 @@ from parkplan.cli import _ratio_line, _summary, main
 from parkplan.lots import perpendicular_lot
 from parkplan.planner import PlannerSettings, plan
 from parkplan.result import PlanResult, Status
-from parkplan.scenario import Scenario, load_scenario
+from parkplan.scenario import Scenario, load_scenario, scenario_from_dict
 
 
 def _strict(text: str):
@@ -250,3 +250,27 @@ def test_compile_hint_only_after_a_slow_load(capsys) -> None:
     assert "200 ms" in fast and "compiles" not in fast
     assert "6000 ms" in slow and "the first run after installing compiles them" in slow
 
+
+
+@pytest.mark.parametrize(
+    ("key", "hint"), [("bound", "bounds"), ("obstacle", "obstacles"), ("vehicles", "vehicle")]
+)
+def test_a_field_that_looks_like_a_typo_is_refused(key, hint) -> None:
+    data = perpendicular_lot().to_dict()
+    data[key] = data[hint]
+    with pytest.raises(ValueError, match=f"{key}: unknown field \\(did you mean {hint}\\?\\)"):
+        scenario_from_dict(data)
+
+
+def test_other_extra_fields_pass_through_as_meta() -> None:
+    data = perpendicular_lot().to_dict()
+    data["slot_polygon"] = [[0, 0], [1, 0], [1, 1]]
+    data["my_note"] = "kept"
+    assert scenario_from_dict(data).meta["my_note"] == "kept"
+
+
+def test_an_unknown_pose_field_is_refused() -> None:
+    data = perpendicular_lot().to_dict()
+    data["goal"]["yaw_deg"] = 90
+    with pytest.raises(ValueError, match="goal.yaw_deg: unknown field"):
+        scenario_from_dict(data)

@@ -16,6 +16,7 @@ Every problem found while reading is raised as :class:`ScenarioError` naming the
 
 from __future__ import annotations
 
+import difflib
 import json
 import math
 from dataclasses import dataclass, field
@@ -141,6 +142,9 @@ def _pose_array(value: Any, where: str) -> np.ndarray:
         for key in ("x", "y", "yaw"):
             if key not in value:
                 raise ScenarioError(f"{where}.{key}: missing")
+        extra = sorted(set(value) - {"x", "y", "yaw"})
+        if extra:  # e.g. "yaw_deg" beside "yaw": refused rather than silently ignored
+            raise ScenarioError(f"{where}.{extra[0]}: unknown field (a pose has x, y, yaw in m and rad)")
         vals = [_number(value[k], f"{where}.{k}") for k in ("x", "y", "yaw")]
     else:
         vals = _numbers(value, 3, where, "an object {x, y, yaw} or a list [x, y, yaw]")
@@ -265,6 +269,10 @@ def scenario_from_dict(data: Any, name: str = "scenario") -> Scenario:
     if not isinstance(facing, bool):
         raise ScenarioError(f"either_facing: must be true or false, got {facing!r}")
     known = {"slot", "vehicle", "start", "goal", "obstacles", "bounds", "name", "either_facing"}
+    for key in set(data) - known:  # other fields pass through as meta; one that looks like a typo is refused
+        close = difflib.get_close_matches(str(key), sorted(known), n=1, cutoff=0.8)
+        if close:
+            raise ScenarioError(f"{key}: unknown field (did you mean {close[0]}?)")
     return Scenario(
         start=_pose_array(data["start"], "start"),
         goal=_pose_array(data["goal"], "goal"),
