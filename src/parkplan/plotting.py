@@ -80,13 +80,17 @@ def draw_path(
     ax, path: Path, scenario: Scenario, outline_every: float = 1.5, lw: float = 1.8, outlines: bool = True,
     junction: bool = True,
 ) -> None:
-    """The path coloured by direction, with the car's outline at intervals (and the RRT / target
-    tree junction, for the model-based planner's paths)."""
+    """The path coloured by direction, its direction changes marked, with the car's outline at
+    intervals (and the RRT / target tree junction, for the model-based planner's paths)."""
     segs = np.stack((path.poses[:-1, :2], path.poses[1:, :2]), axis=1)
     colors = [FORWARD if d > 0 else REVERSE for d in path.directions]
     ax.add_collection(LineCollection(segs, colors=colors, lw=lw, zorder=5))
     ax.plot([], [], color=FORWARD, lw=lw, label="forward")
     ax.plot([], [], color=REVERSE, lw=lw, label="reverse")
+    cusps = np.flatnonzero(np.diff(path.directions)) + 1  # poses where the gear changes
+    if len(cusps):  # marked, since back-and-forth of 0.1 m motions is invisible in the line
+        ax.plot(*path.poses[cusps, :2].T, "x", color="k", ms=5, mew=1.2, zorder=7,
+                label=f"direction change ({len(cusps)})")  # fmt: skip
     if not outlines:
         return
     v = scenario.vehicle
