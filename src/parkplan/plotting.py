@@ -90,7 +90,7 @@ def draw_path(
     cusps = np.flatnonzero(np.diff(path.directions)) + 1  # poses where the gear changes
     if len(cusps):  # marked, since back-and-forth of 0.1 m motions is invisible in the line
         ax.plot(*path.poses[cusps, :2].T, "x", color="k", ms=5, mew=1.2, zorder=7,
-                label=f"direction change ({len(cusps)})")  # fmt: skip
+                label="direction change")  # fmt: skip
     if not outlines:
         return
     v = scenario.vehicle
