@@ -184,8 +184,9 @@ def test_top_level_must_be_an_object() -> None:
 
 
 def test_extra_keys_are_kept_in_meta() -> None:
-    s = scenario_from_dict({**_valid(), "slot_polygon": SQUARE, "comment": "hi"})
-    assert s.meta == {"slot_polygon": SQUARE, "comment": "hi"}
+    stall = [[-1.3, -5.3], [1.3, -5.3], [1.3, 0.0], [-1.3, 0.0]]  # holds the goal's car
+    s = scenario_from_dict({**_valid(), "slot_polygon": stall, "comment": "hi"})
+    assert s.meta == {"slot_polygon": stall, "comment": "hi"}
 
 
 def test_load_missing_file(tmp_path: Path) -> None:

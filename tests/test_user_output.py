@@ -264,7 +264,6 @@ def test_a_field_that_looks_like_a_typo_is_refused(key, hint) -> None:
 
 def test_other_extra_fields_pass_through_as_meta() -> None:
     data = perpendicular_lot().to_dict()
-    data["slot_polygon"] = [[0, 0], [1, 0], [1, 1]]
     data["my_note"] = "kept"
     assert scenario_from_dict(data).meta["my_note"] == "kept"
 
@@ -274,3 +273,29 @@ def test_an_unknown_pose_field_is_refused() -> None:
     data["goal"]["yaw_deg"] = 90
     with pytest.raises(ValueError, match="goal.yaw_deg: unknown field"):
         scenario_from_dict(data)
+
+
+def test_a_stall_outline_left_behind_by_a_moved_goal_is_refused() -> None:
+    data = perpendicular_lot().to_dict()
+    scenario_from_dict(data)  # the built-in outline holds the goal
+    data["goal"]["x"] += 5.2  # two stalls along, the outline not moved
+    with pytest.raises(ValueError, match="slot_polygon: does not contain the parked car's centre"):
+        scenario_from_dict(data)
+
+
+def test_plan_out_refuses_to_overwrite_the_scenario(tmp_path) -> None:
+    lot = tmp_path / "lot.json"
+    perpendicular_lot().save(lot)
+    before = lot.read_text()
+    result = CliRunner().invoke(main, ["plan", str(lot), "--out", str(lot)])
+    _one_error_line(result, "--out")
+    assert lot.read_text() == before
+
+
+def test_plan_keeps_the_safety_margin_it_is_given(tmp_path) -> None:
+    out = tmp_path / "plan.json"
+    result = CliRunner().invoke(main, ["plan", "perpendicular", "--stop", "early", "--safety-margin", "0.2",
+                                       "--out", str(out)])  # fmt: skip
+    assert result.exit_code == 0, result.output
+    stats = _strict(out.read_text())["stats"]
+    assert stats["verified"] and stats["min_clearance_m"] >= 0.2

@@ -162,10 +162,12 @@ def main() -> None:
 @click.option("--out", type=click.Path(dir_okay=False), default=None, help="Write the plan as JSON.")
 @click.option("--plot", type=click.Path(dir_okay=False), default=None,
               help="Write a picture: .png (also without an extension), .svg, .pdf, .jpg, .eps, .ps or .tif.")
+@click.option("--safety-margin", type=click.FloatRange(min=0), default=None,
+              help="Clearance [m] the body keeps from every obstacle (default 0); the verifier checks it.")
 @click.option("--no-repair", is_flag=True, default=False,
               help="Leave out the cusp repair (ours: a Hybrid A* route where the RRT part shuffles).")
 def plan(target, method, stop, seed, max_steps, time_limit, fmt, vehicle, max_steer_deg, slot, out,
-         plot, no_repair) -> None:
+         plot, safety_margin, no_repair) -> None:
     """Plan, verify and summarise: TARGET is perpendicular, parallel, echelon, a scenario file
     (.json) or a TPCAP case (.csv, read with the TPCAP car)."""
     from dataclasses import replace
@@ -177,6 +179,8 @@ def plan(target, method, stop, seed, max_steps, time_limit, fmt, vehicle, max_st
 
     if out:
         _check_out_file("--out", out)
+        if Path(out).resolve() == Path(target).resolve():
+            raise InputError(f"--out: {out} is the scenario being planned; write the plan to another file")
     if plot:
         plot = _plot_file(plot)
     scenario = load_target(target, fmt, vehicle, max_steer_deg)
@@ -189,6 +193,8 @@ def plan(target, method, stop, seed, max_steps, time_limit, fmt, vehicle, max_st
         kw["time_limit_s"] = time_limit
     if no_repair:
         kw["repair"] = RepairSettings(enabled=False)
+    if safety_margin is not None:
+        kw["safety_margin"] = safety_margin
     try:
         settings = PlannerSettings(**kw)
         load_s = warm_up()  # the kernels' one-time load stays out of the plan's reported time
@@ -196,7 +202,8 @@ def plan(target, method, stop, seed, max_steps, time_limit, fmt, vehicle, max_st
     except (ScenarioError, ValueError) as err:
         raise InputError(str(err)) from None
     check = verify_result(scenario, result, goal_tolerance_xy=settings.goal_tolerance_xy,
-                          goal_tolerance_yaw=settings.goal_tolerance_yaw) if result.path is not None else None
+                          goal_tolerance_yaw=settings.goal_tolerance_yaw,
+                          margin=settings.safety_margin) if result.path is not None else None
     if check is not None:
         result.stats["verified"] = check.ok
         result.stats["min_clearance_m"] = check.min_clearance

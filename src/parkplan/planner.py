@@ -281,7 +281,8 @@ def plan(
     settings : PlannerSettings, optional
         Method, stopping rule, budgets and tolerances.
     seed : int or numpy.random.Generator, optional
-        Source of all randomness: a non-negative int, a Generator, or None for fresh entropy.
+        Source of all randomness: a non-negative int, a Generator, or None for fresh entropy (then
+        not reproducible: pass an int to get the same path again).
     checker : CollisionChecker, optional
         Reuse a checker (see :class:`ParkingPlanner`).
 

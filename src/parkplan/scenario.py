@@ -273,9 +273,12 @@ def scenario_from_dict(data: Any, name: str = "scenario") -> Scenario:
         close = difflib.get_close_matches(str(key), sorted(known), n=1, cutoff=0.8)
         if close:
             raise ScenarioError(f"{key}: unknown field (did you mean {close[0]}?)")
+    goal = _pose_array(data["goal"], "goal")
+    if "slot_polygon" in data:
+        _check_slot_polygon(data["slot_polygon"], goal, _vehicle(data.get("vehicle")))
     return Scenario(
         start=_pose_array(data["start"], "start"),
-        goal=_pose_array(data["goal"], "goal"),
+        goal=goal,
         obstacles=tuple(polys),
         vehicle=_vehicle(data.get("vehicle")),
         slot=slot,
@@ -284,6 +287,18 @@ def scenario_from_dict(data: Any, name: str = "scenario") -> Scenario:
         either_facing=facing,
         meta={k: v for k, v in data.items() if k not in known},
     )
+
+
+def _check_slot_polygon(value: Any, goal: np.ndarray, vehicle: Vehicle) -> None:
+    """The stall outline (plots, the bench's "cusps in slot") must hold the parked car's centre:
+    one left behind when the goal was moved would draw, and count, the wrong stall."""
+    poly = _polygon(value, "slot_polygon")
+    c = goal[:2] + vehicle.center_offset * np.array([math.cos(goal[2]), math.sin(goal[2])])
+    if not shapely.Polygon(poly).covers(shapely.Point(c)):
+        raise ScenarioError(
+            "slot_polygon: does not contain the parked car's centre (was the goal moved? move the "
+            "outline with it, or delete slot_polygon)"
+        )
 
 
 def load_scenario(path: str | Path) -> Scenario:
