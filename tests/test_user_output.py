@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import math
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -15,6 +16,7 @@ from parkplan.lots import perpendicular_lot
 from parkplan.planner import PlannerSettings, plan
 from parkplan.result import PlanResult, Status
 from parkplan.scenario import Scenario, load_scenario, scenario_from_dict
+from parkplan.verify import verify_result
 
 
 def _strict(text: str):
@@ -299,3 +301,19 @@ def test_plan_keeps_the_safety_margin_it_is_given(tmp_path) -> None:
     assert result.exit_code == 0, result.output
     stats = _strict(out.read_text())["stats"]
     assert stats["verified"] and stats["min_clearance_m"] >= 0.2
+
+
+@pytest.mark.parametrize("method", ["model", "rrt"])
+def test_a_start_already_parked_gives_a_path_of_no_motion(method, tmp_path) -> None:
+    lot = perpendicular_lot()
+    near = replace(lot, start=lot.goal + np.array([0.03, -0.02, 0.01]))  # within 0.1 m and 2 deg
+    r = plan(near, PlannerSettings(method=method), seed=0)
+    assert r.success and r.path.n_steps == 0 and r.stats["rrt_steps"] == 0
+    assert "already parked" in r.stats["stop_reason"]
+    assert verify_result(near, r).ok
+    away = replace(lot, start=lot.goal + np.array([0.0, 0.3, 0.0]))  # 0.3 m out: a real plan
+    assert plan(away, PlannerSettings(method=method, stop="early"), seed=0).path.n_steps > 0
+    path = tmp_path / "parked.json"
+    near.save(path)
+    out = CliRunner().invoke(main, ["plan", str(path), "--method", method, "--plot", str(tmp_path / "p.png")])
+    assert out.exit_code == 0 and (tmp_path / "p.png").stat().st_size > 0, out.output

@@ -48,7 +48,7 @@ from parkplan.collision import CollisionChecker
 from parkplan.cusp_repair import RepairSettings
 from parkplan.frames import express_in, path_to_frame, poses_from
 from parkplan.poses import compose, mover
-from parkplan.pursuit import motions
+from parkplan.pursuit import motions, within
 from parkplan.region import RegionSettings, SamplingRegion, sampling_region
 from parkplan.result import SOURCE_RRT, SOURCE_TREE, Path, PlanResult, SearchTree, Status
 from parkplan.rrt import Tree, grow
@@ -226,7 +226,15 @@ class ParkingPlanner:
         if self.invalid is not None:
             stats["stop_reason"] = self.invalid[1]
             return _fail(self.invalid[0], stats, target_tree=self.target)
+        if self._parked_at_start():
+            return _already_parked(self, stats)
         return _search(self, _rng(seed), stats)
+
+    def _parked_at_start(self) -> bool:
+        """Is the start already within the goal tolerance of a parked pose (goal frame)?"""
+        s, start = self.settings, self.local.start
+        tol = (s.goal_tolerance_xy, s.goal_tolerance_yaw)
+        return any(within(*start, *p, *tol) for p in self.local.parked_poses())
 
     def to_world(self, r: PlanResult) -> PlanResult:
         """A result of :meth:`plan_local` in the scenario's frame: poses moved rigidly (the first set
@@ -376,6 +384,17 @@ def _search(planner: ParkingPlanner, rng, stats: dict) -> PlanResult:
     stats["smooth_time_s"] = time.perf_counter() - tm
     stats["total_time_s"] = time.perf_counter() - stats.pop("_t0")
     return PlanResult(Status.SUCCESS, path, stats, search, target, unsmoothed)
+
+
+def _already_parked(planner: ParkingPlanner, stats: dict) -> PlanResult:
+    """Success with a path of no motion: the start is parked already (within the goal tolerance)."""
+    start = planner.local.start
+    none_i, none_f = np.zeros(0, dtype=np.int64), np.zeros(0)
+    path = Path(poses=start[None].copy(), directions=none_i, steering=none_f, source=none_i)
+    stats.update(plan_time_s=0.0, smooth_time_s=0.0, stop_reason="the start is already parked (in tolerance)")
+    stats["total_time_s"] = time.perf_counter() - stats.pop("_t0")
+    search = SearchTree(start[None].copy(), np.array([-1], dtype=np.int64))
+    return PlanResult(Status.SUCCESS, path, stats, search, planner.target, None)
 
 
 def _path(v, poses, dirs, kap, source) -> Path:

@@ -96,7 +96,8 @@ def draw_path(
     v = scenario.vehicle
     every = max(1, int(round(outline_every / v.step)))
     for i in [*range(0, len(path.poses) - every // 2, every), len(path.poses) - 1]:
-        color = FORWARD if path.directions[min(i, path.n_steps - 1)] > 0 else REVERSE
+        forward = path.n_steps == 0 or path.directions[min(i, path.n_steps - 1)] > 0  # none: parked already
+        color = FORWARD if forward else REVERSE
         ax.add_patch(
             PolygonPatch(
                 v.footprint(path.poses[i]),
