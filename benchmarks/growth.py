@@ -37,7 +37,6 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
-import json
 import time
 from pathlib import Path
 
@@ -45,6 +44,7 @@ import numpy as np
 from numba import njit
 
 from parkplan.frames import poses_to
+from parkplan.jsonio import dumps
 from parkplan.lots import perpendicular_lot
 from parkplan.planner import ParkingPlanner, PlannerSettings, plan, warm_up
 from parkplan.region import RegionSettings
@@ -197,7 +197,7 @@ def main() -> None:
         _table(f"model-based (early stop, {what}) vs distance", "d [m]", rows, gap=True)
     out = Path(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)
-    out.with_suffix(".json").write_text(json.dumps(
+    out.with_suffix(".json").write_text(dumps(
         {"per_step": steps, "nn_per_query": nn, "obstacles": obst, "distance": dist,
          "distance_no_guide": plain}, indent=1
     ))  # fmt: skip

@@ -14,6 +14,7 @@ import numpy as np
 import pytest
 from click.testing import CliRunner
 
+from parkplan import cusp_repair
 from parkplan.cli import main
 from parkplan.cusp_repair import RepairSettings, needed, resampled
 from parkplan.lots import builtin_scenario, perpendicular_lot
@@ -54,12 +55,19 @@ def test_the_guide_removes_the_shuffle_and_every_path_verifies(boxed):
 
 def test_same_seed_same_repaired_path(boxed):
     a, b = (_plans(boxed, PlannerSettings(stop="early"))[1] for _ in range(2))
+    assert a.stats["repair"] == "guided" and a.stats["repair_cusps"] == [9, 2]
     np.testing.assert_array_equal(a.path.poses, b.path.poses)
 
 
 def test_the_repaired_path_ends_on_the_unchanged_target_tree_part(boxed):
     r = _plans(boxed, PlannerSettings(stop="early"))[1]
-    tree = r.path.source != 0
+    plain = _plans(boxed, PlannerSettings(stop="early", repair=RepairSettings(enabled=False)))[1]
+    assert r.stats["repair"] == "guided"
+    tree, tree0 = r.path.source != 0, plain.path.source != 0
+    # The same target-tree motions (the line the RRT joined), only moved with the new RRT part.
+    np.testing.assert_array_equal(r.path.directions[tree], plain.path.directions[tree0])
+    np.testing.assert_allclose(r.path.steering[tree], plain.path.steering[tree0])
+    np.testing.assert_allclose(r.path.poses[-1], plain.path.poses[-1], atol=0.2)  # both end at the goal
     tail = r.path.directions[tree]
     assert len(tail) > 0 and np.all(tail == tail[0])  # one movement into the slot
 
@@ -70,10 +78,14 @@ def test_never_runs_on_the_built_in_lots(name):
     assert all("repair" not in planner.plan(seed).stats for seed in range(5))
 
 
-def test_basic_rrt_keeps_the_papers_smoothing(boxed):
-    s = PlannerSettings(method="rrt", stop="early", max_steps=20_000)
-    r = ParkingPlanner(boxed, s).plan(0)
-    assert "repair" not in r.stats
+def test_only_the_model_based_method_is_repaired(monkeypatch):
+    # Pretend every path shuffles: the model-based plan is then repaired, basic RRT's never.
+    monkeypatch.setattr(cusp_repair, "needed", lambda *a: True)
+    lot = perpendicular_lot()
+    model = ParkingPlanner(lot, PlannerSettings(stop="early")).plan(0)
+    assert model.success and "repair" in model.stats
+    rrt = ParkingPlanner(lot, PlannerSettings(method="rrt", stop="early", max_steps=20_000)).plan(0)
+    assert rrt.success and "repair" not in rrt.stats  # seed 0 reaches the goal in 8913 steps
 
 
 def test_resampled_runs_end_at_their_ends_in_whole_steps():
@@ -95,6 +107,15 @@ def test_resampled_runs_end_at_their_ends_in_whole_steps():
     np.testing.assert_allclose(p[-1], poses[-1], atol=1e-12)
     gaps = np.hypot(*np.diff(np.vstack((poses[:1], p))[:, :2], axis=0).T)
     assert np.all(np.abs(gaps - 0.1) < 0.01)
+
+
+def test_settings_name_the_bad_field_also_for_a_wrong_type():
+    with pytest.raises(ValueError, match="repair.enabled"):
+        RepairSettings(enabled="yes")
+    with pytest.raises(ValueError, match="repair.max_expansions"):
+        RepairSettings(max_expansions="many")
+    with pytest.raises(ValueError, match="repair: must be a RepairSettings"):
+        PlannerSettings(repair=None)
 
 
 @pytest.mark.parametrize(

@@ -317,3 +317,10 @@ def test_a_start_already_parked_gives_a_path_of_no_motion(method, tmp_path) -> N
     near.save(path)
     out = CliRunner().invoke(main, ["plan", str(path), "--method", method, "--plot", str(tmp_path / "p.png")])
     assert out.exit_code == 0 and (tmp_path / "p.png").stat().st_size > 0, out.output
+
+
+def test_the_seed_is_checked_even_when_no_search_runs() -> None:
+    lot = perpendicular_lot()
+    parked = replace(lot, start=lot.goal.copy())
+    with pytest.raises(ValueError, match="seed"):
+        plan(parked, seed=-1)

@@ -262,7 +262,8 @@ def _repair_text(st: dict) -> str:
     ms = 1e3 * st.get("repair_time_s", 0.0)
     what = {
         "guided": f"{a} -> {b} direction changes, following a Hybrid A* route",
-        "kept": f"{a} direction changes kept: following a Hybrid A* route gave no fewer",
+        "second pass": f"{a} -> {b} direction changes, by the cusp pass run again (no route followed)",
+        "kept": f"{a} direction changes kept: no Hybrid A* route made the path better",
         "no guide": f"{a} direction changes kept: Hybrid A* found no route within its budget",
     }[st["repair"]]
     return f"{what} ({ms:.1f} ms, in the smoothing time)"

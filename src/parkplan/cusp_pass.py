@@ -385,7 +385,9 @@ def _cusp_kernel(
     where it arrived. Without one the path's next run is replayed and the pass goes on from the
     next cusp. The path never exceeds ``n_raw`` motions plus ``cusp_steps`` per direction change
     removed from ``c_raw`` (the raw RRT part's). The invariant of :mod:`parkplan.smoothing` holds.
-    A guide (``guide_d`` not empty) is one more reference, followed from pose ``guide_at`` only.
+    A guide (``guide_d`` not empty) is one more reference, followed from pose ``guide_at`` only,
+    with its own work budget. Returns the path's poses, directions and curvatures, and what became
+    of the guide: 0 not tried, 1 tried and not used, 2 part of the path.
     """
     model, mo, pa = borrowed(model), borrowed(mo), borrowed(pa)  # read-only: no reference counting below
     n_s = pa.n_smooth
@@ -397,6 +399,7 @@ def _cusp_kernel(
     m, written, before, pos = 0, 0, 0, 0  # motions and direction changes written; last direction
     work = np.array([WORK_PER_MOTION * n_raw])  # motions the chains may still simulate
     pinch = np.zeros(1, dtype=np.int64)  # where the last replayed rest collided (replay.rest_free)
+    guide = 0  # 0: the guide was not tried (none, or the pass never stood at guide_at), 1 tried, 2 used
     while pos < n_s:
         old = (before != 0 and before != pa.directions[pos]) + pa.suffix[pos]
         if old > 0:
@@ -404,15 +407,18 @@ def _cusp_kernel(
             g_k, g_t, g_n = -1, old, 0
             g_p, g_d, g_ks = np.empty((1, 3)), np.empty(0, dtype=np.int64), np.empty(0, dtype=np.int64)
             if pos == guide_at and guide_d.shape[0] > 0:
+                guide = 1  # tried, on its own budget: the chains before it may have spent the pass's
+                g_work = np.array([WORK_PER_MOTION * (guide_d.shape[0] + 1)])
                 g_k, g_t, g_n, g_p, g_d, g_ks, _ = _chain(model, mo, pa, out_p[m], pos, before, guide_d[0],
                                                           False, allowance, cusp_steps, old, guide_p, guide_d,
-                                                          work, pinch)  # fmt: skip
+                                                          g_work, pinch)  # fmt: skip
             to_beat = g_t if g_k >= 0 else old
             best_k, best_t, best_p, best_d, best_ks = _best_chain(
                 model, mo, pa, out_p[m], pos, before, allowance, cusp_steps, to_beat, work, pinch
             )
             if best_k < 0 and g_k >= 0:  # the guide's route, unless another chain beat it
                 best_k, best_p, best_d, best_ks = g_k, g_p[: g_n + 1], g_d[:g_n], g_ks[:g_n]
+                guide = 2
             if best_k >= 0:
                 for q in range(best_d.shape[0]):
                     out_p[m + 1 + q] = best_p[q + 1]
@@ -439,7 +445,7 @@ def _cusp_kernel(
         before = pa.directions[q - 1]
         pos = q
 
-    return out_p[: m + 1], out_d[:m], out_k[:m]
+    return out_p[: m + 1], out_d[:m], out_k[:m], guide
 
 
 @njit(cache=True)
@@ -461,8 +467,10 @@ def cusp_pass(model, mo, poses, directions, curvatures, n_smooth, goal, tol_xy, 
     of the path's runs) to the junction, for example Hybrid A*'s (:mod:`parkplan.cusp_repair`),
     followed as one more reference when the pass stands at that pose.
     """
-    if guide_poses is None:
+    if guide_poses is None or guide_dirs is None:
         guide_poses, guide_dirs = np.empty((0, 3)), np.empty(0, dtype=np.int64)
+    if len(guide_poses) != len(guide_dirs):
+        raise ValueError(f"guide: {len(guide_poses)} poses but {len(guide_dirs)} directions")
     rels = rest_transforms(poses)
     end = poses[-1]
     reach_yaw = tol_yaw + abs(float(angle_diff(end[2], goal[2])))

@@ -19,8 +19,8 @@ It runs for the model-based planner only; basic RRT, the paper's baseline, keeps
 smoothing. On the three built-in lots the RRT part changes direction at most once (all 200 seeds
 of each stopping rule), so it never runs there.
 
-Budget: Hybrid A* here takes about 50 us per expansion, so the default 2,000 + 10,000 expansions
-cost at most about 0.6 s, spent only on a path that shuffles.
+Budget: Hybrid A* here takes about 50-100 us per expansion (more on a slow day of this machine),
+so the default 2,000 + 10,000 expansions cost up to about 1 s, spent only on a path that shuffles.
 """
 
 from __future__ import annotations
@@ -58,7 +58,7 @@ class RepairSettings:
         from where the shuffle starts, tried if the first finds nothing better (a route from the
         start would on a long lot have to cover the whole way).
     time_limit_s : float
-        Hybrid A*'s time budget for the guide [s]: a safety net; the expansion budget is meant to
+        Hybrid A*'s time budget per attempt [s]: a safety net; the expansion budgets are meant to
         bind first, since a time limit would make the path depend on the machine's speed.
     """
 
@@ -70,12 +70,12 @@ class RepairSettings:
     time_limit_s: float = 5.0
 
     def __post_init__(self) -> None:
-        for name in ("short_run", "min_short_runs"):
-            if int(getattr(self, name)) < 1:
-                raise ValueError(f"repair.{name}: must be at least 1, got {getattr(self, name)!r}")
-        for name in ("start_expansions", "max_expansions"):
-            if int(getattr(self, name)) < 1:
-                raise ValueError(f"repair.{name}: must be at least 1, got {getattr(self, name)!r}")
+        if not isinstance(self.enabled, bool):
+            raise ValueError(f"repair.enabled: must be True or False, got {self.enabled!r}")
+        for name in ("short_run", "min_short_runs", "start_expansions", "max_expansions"):
+            value = getattr(self, name)
+            if not isinstance(value, int | np.integer) or value < 1:
+                raise ValueError(f"repair.{name}: must be an integer of at least 1, got {value!r}")
         if not self.time_limit_s > 0:
             raise ValueError(f"repair.time_limit_s: must be positive, got {self.time_limit_s!r}")
 
@@ -175,28 +175,38 @@ def repair(
     -------
     path, info
         The path (the smoothed one unless the guided pass made fewer direction changes) and
-        ``info``: ``repair`` ("kept", "no guide" or "guided"), ``repair_cusps`` (before, after).
+        ``info``: ``repair`` ("guided": the path follows a route; "second pass": the cusp pass run
+        again made fewer direction changes without following one; "kept": no fewer; "no guide":
+        Hybrid A* found no route), ``repair_cusps`` (before, after).
     """
     poses, dirs, kaps, n_smooth = smoothed
     before = direction_changes(dirs)
     at = shuffle_start(dirs, n_smooth, settings)
-    found = False
+    found, second = False, None
     for start, budget in _attempts(at, settings):
         g = guide(local, checker, poses, start, n_smooth, goal, budget, settings.time_limit_s)
         if g is None:
             continue
         found = True
-        head_p, head_d, head_k = cusp_pass(
+        head_p, head_d, head_k, used = cusp_pass(
             checker.model, mo, poses, dirs, kaps, n_smooth, goal, tol[0], tol[1], n_raw,
             int(suffix_changes(raw_dirs, n_raw)[0]), int(round(cusp_length / mo.step)), g[0], g[1], start,
         )  # fmt: skip
         tail_d, tail_k = dirs[n_smooth:], kaps[n_smooth:]
         new_d = np.concatenate((head_d, tail_d))
         after = direction_changes(new_d)
-        if after < before:
-            rest = replay(head_p[-1], tail_d, tail_k, mo.step)
-            path = (np.vstack((head_p, rest[1:])), new_d, np.concatenate((head_k, tail_k)), len(head_d))
+        if after >= before:
+            continue
+        rest = replay(head_p[-1], tail_d, tail_k, mo.step)
+        path = (np.vstack((head_p, rest[1:])), new_d, np.concatenate((head_k, tail_k)), len(head_d))
+        if used == 2:
             return path, {"repair": "guided", "repair_cusps": [before, after]}
+        # Fewer changes, but from the pass's own chains run again, not from the route: keep the
+        # best such path in case no route is followed.
+        if second is None or after < second[1]:
+            second = (path, after)
+    if second is not None:
+        return second[0], {"repair": "second pass", "repair_cusps": [before, second[1]]}
     return smoothed, {"repair": "kept" if found else "no guide", "repair_cusps": [before, before]}
 
 

@@ -96,6 +96,9 @@ class PlannerSettings:
             raise ValueError(f"target_bias: must lie in [0, 1], got {self.target_bias!r}")
         if not self.safety_margin >= 0:
             raise ValueError(f"safety_margin: must be non-negative, got {self.safety_margin!r}")
+        for name, kind in (("tree", TreeSettings), ("region", RegionSettings), ("repair", RepairSettings)):
+            if not isinstance(getattr(self, name), kind):
+                raise ValueError(f"{name}: must be a {kind.__name__}, got {getattr(self, name)!r}")
 
 
 def _rng(seed: int | np.random.Generator | None) -> np.random.Generator:
@@ -222,13 +225,15 @@ class ParkingPlanner:
         Far from the origin the scenario's frame cannot hold a path exactly (at 1e9 m float64
         resolves about 1e-6 m per coordinate); this result can, and :meth:`to_world` maps it.
         """
+        rng = _rng(seed)  # checked first, whatever the outcome
         stats = dict(self.stats, _t0=time.perf_counter(), rrt_steps=0, tree_nodes=1)
+        bad_pose = self.invalid is not None and self.invalid[0] in (Status.INVALID_START, Status.INVALID_GOAL)
+        if not bad_pose and self._parked_at_start():  # parked needs no target tree
+            return _already_parked(self, stats)
         if self.invalid is not None:
             stats["stop_reason"] = self.invalid[1]
             return _fail(self.invalid[0], stats, target_tree=self.target)
-        if self._parked_at_start():
-            return _already_parked(self, stats)
-        return _search(self, _rng(seed), stats)
+        return _search(self, rng, stats)
 
     def _parked_at_start(self) -> bool:
         """Is the start already within the goal tolerance of a parked pose (goal frame)?"""

@@ -16,7 +16,6 @@ Every problem found while reading is raised as :class:`ScenarioError` naming the
 
 from __future__ import annotations
 
-import difflib
 import json
 import math
 from dataclasses import dataclass, field
@@ -269,8 +268,8 @@ def scenario_from_dict(data: Any, name: str = "scenario") -> Scenario:
     if not isinstance(facing, bool):
         raise ScenarioError(f"either_facing: must be true or false, got {facing!r}")
     known = {"slot", "vehicle", "start", "goal", "obstacles", "bounds", "name", "either_facing"}
-    for key in set(data) - known:  # other fields pass through as meta; one that looks like a typo is refused
-        close = difflib.get_close_matches(str(key), sorted(known), n=1, cutoff=0.8)
+    for key in sorted(set(data) - known, key=str):  # other fields pass through as meta, typos do not
+        close = [k for k in sorted(known) if _near_miss(str(key), k)]
         if close:
             raise ScenarioError(f"{key}: unknown field (did you mean {close[0]}?)")
     goal = _pose_array(data["goal"], "goal")
@@ -287,6 +286,22 @@ def scenario_from_dict(data: Any, name: str = "scenario") -> Scenario:
         either_facing=facing,
         meta={k: v for k, v in data.items() if k not in known},
     )
+
+
+def _near_miss(key: str, known: str) -> bool:
+    """Is ``key`` a typo of ``known``: the same but for case, "-" for "_", a plural "s", or one letter
+    added, dropped, changed or two swapped? (Fields like "vehicle_id" are left to pass through.)"""
+    a, b = key.lower().replace("-", "_"), known
+    if a == b or a + "s" == b or a == b + "s":
+        return True
+    if len(b) < 4 or abs(len(a) - len(b)) > 1:
+        return False
+    if len(a) == len(b):
+        diff = [i for i in range(len(a)) if a[i] != b[i]]
+        return len(diff) == 1 or (len(diff) == 2 and diff[1] == diff[0] + 1 and a[diff[0]] == b[diff[1]]
+                                  and a[diff[1]] == b[diff[0]])  # fmt: skip
+    short, long_ = (a, b) if len(a) < len(b) else (b, a)
+    return any(long_[:i] + long_[i + 1 :] == short for i in range(len(long_)))
 
 
 def _check_slot_polygon(value: Any, goal: np.ndarray, vehicle: Vehicle) -> None:

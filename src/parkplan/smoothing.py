@@ -156,7 +156,7 @@ def smooth(
     if cusps:
         rest = replay(head_p[-1], directions[n_smooth:], curvatures[n_smooth:], mo.step)
         c_raw = int(suffix_changes(directions, n_smooth)[0])
-        head_p, head_d, head_k = cusp_pass(
+        head_p, head_d, head_k, _ = cusp_pass(
             model, mo, np.vstack((head_p, rest[1:])), np.concatenate((head_d, directions[n_smooth:])),
             np.concatenate((head_k, curvatures[n_smooth:])), len(head_d), goal, tol_xy, tol_yaw, n_smooth,
             c_raw, int(round(cusp_length / mo.step)),
