@@ -35,8 +35,9 @@ from parkplan.cusp_pass import cusp_pass, suffix_changes
 from parkplan.hybrid_astar import HybridAStarSettings, plan_hybrid_astar
 from parkplan.poses import compose, inverse
 from parkplan.pursuit import Motions
-from parkplan.replay import direction_changes, replay, rest_transforms
+from parkplan.replay import direction_changes, rest_transforms
 from parkplan.scenario import Scenario
+from parkplan.smoothing import with_rest
 
 
 @dataclass(frozen=True)
@@ -97,14 +98,12 @@ def needed(directions: np.ndarray, n_smooth: int, settings: RepairSettings) -> b
 
 
 def guide(
-    local: Scenario, checker: CollisionChecker, poses: np.ndarray, at: int, n_smooth: int, goal: np.ndarray,
-    expansions: int, time_limit_s: float,
+    local: Scenario, checker: CollisionChecker, start: np.ndarray, target: np.ndarray, expansions: int,
+    time_limit_s: float,
 ) -> tuple[np.ndarray, np.ndarray] | None:  # fmt: skip
-    """Hybrid A*'s route from pose ``at`` of the path to its junction pose, moved so that replaying
-    the rest from it ends exactly at ``goal``: (poses after pose ``at``, directions), or None."""
-    rel = rest_transforms(poses)[n_smooth]
-    target = np.array(compose(*goal, *inverse(*rel)))
-    sub = dataclasses.replace(local, start=poses[at].copy(), goal=target, slot=None, either_facing=False)
+    """Hybrid A*'s route from ``start`` to ``target`` (goal frame), resampled at the motion step:
+    (poses after ``start``, directions), or None if it found none within ``expansions``."""
+    sub = dataclasses.replace(local, start=start.copy(), goal=target, slot=None, either_facing=False)
     hs = HybridAStarSettings(max_expansions=int(expansions), time_limit_s=time_limit_s)
     found = plan_hybrid_astar(sub, hs, checker=checker)
     if not found.success or len(found.path.directions) == 0:
@@ -182,23 +181,23 @@ def repair(
     poses, dirs, kaps, n_smooth = smoothed
     before = direction_changes(dirs)
     at = shuffle_start(dirs, n_smooth, settings)
+    # The junction pose moved so that replaying the rest from it ends exactly at the goal.
+    target = np.array(compose(*goal, *inverse(*rest_transforms(poses)[n_smooth])))
+    c_raw, cusp_steps = int(suffix_changes(raw_dirs, n_raw)[0]), int(round(cusp_length / mo.step))
     found, second = False, None
     for start, budget in _attempts(at, settings):
-        g = guide(local, checker, poses, start, n_smooth, goal, budget, settings.time_limit_s)
+        g = guide(local, checker, poses[start], target, budget, settings.time_limit_s)
         if g is None:
             continue
         found = True
         head_p, head_d, head_k, used = cusp_pass(
-            checker.model, mo, poses, dirs, kaps, n_smooth, goal, tol[0], tol[1], n_raw,
-            int(suffix_changes(raw_dirs, n_raw)[0]), int(round(cusp_length / mo.step)), g[0], g[1], start,
+            checker.model, mo, poses, dirs, kaps, n_smooth, goal, tol[0], tol[1], n_raw, c_raw, cusp_steps,
+            g[0], g[1], start,
         )  # fmt: skip
-        tail_d, tail_k = dirs[n_smooth:], kaps[n_smooth:]
-        new_d = np.concatenate((head_d, tail_d))
-        after = direction_changes(new_d)
+        path = with_rest(head_p, head_d, head_k, dirs[n_smooth:], kaps[n_smooth:], mo.step)
+        after = direction_changes(path[1])
         if after >= before:
             continue
-        rest = replay(head_p[-1], tail_d, tail_k, mo.step)
-        path = (np.vstack((head_p, rest[1:])), new_d, np.concatenate((head_k, tail_k)), len(head_d))
         if used == 2:
             return path, {"repair": "guided", "repair_cusps": [before, after]}
         # Fewer changes, but from the pass's own chains run again, not from the route: keep the

@@ -308,7 +308,8 @@ def plan(
         (model method), ``region_area_m2``, ``prepare_time_s`` (collision model and target tree),
         ``tree_time_s`` (target tree), ``plan_time_s`` (search), ``smooth_time_s`` (with the cusp
         repair, if it ran), ``total_time_s`` (all of it) and ``stop_reason``; where the cusp repair
-        of :mod:`parkplan.cusp_repair` ran, also ``repair`` ("guided", "kept" or "no guide"),
+        of :mod:`parkplan.cusp_repair` ran, also ``repair`` ("guided", "second pass", "kept" or
+        "no guide"),
         ``repair_cusps`` (direction changes before and after) and ``repair_time_s``.
 
     Examples

@@ -272,14 +272,14 @@ def scenario_from_dict(data: Any, name: str = "scenario") -> Scenario:
         close = [k for k in sorted(known) if _near_miss(str(key), k)]
         if close:
             raise ScenarioError(f"{key}: unknown field (did you mean {close[0]}?)")
-    goal = _pose_array(data["goal"], "goal")
+    goal, vehicle = _pose_array(data["goal"], "goal"), _vehicle(data.get("vehicle"))
     if "slot_polygon" in data:
-        _check_slot_polygon(data["slot_polygon"], goal, _vehicle(data.get("vehicle")))
+        _check_slot_polygon(data["slot_polygon"], goal, vehicle)
     return Scenario(
         start=_pose_array(data["start"], "start"),
         goal=goal,
         obstacles=tuple(polys),
-        vehicle=_vehicle(data.get("vehicle")),
+        vehicle=vehicle,
         slot=slot,
         bounds=None if data.get("bounds") is None else _bounds(data["bounds"]),
         name=str(data.get("name", name)),

@@ -154,18 +154,21 @@ def smooth(
         model, mo, poses, directions, curvatures, n_smooth, goal, tol_xy, tol_yaw
     )
     if cusps:
-        rest = replay(head_p[-1], directions[n_smooth:], curvatures[n_smooth:], mo.step)
         c_raw = int(suffix_changes(directions, n_smooth)[0])
+        whole_p, whole_d, whole_k, n_head = with_rest(head_p, head_d, head_k, directions[n_smooth:],
+                                                      curvatures[n_smooth:], mo.step)  # fmt: skip
         head_p, head_d, head_k, _ = cusp_pass(
-            model, mo, np.vstack((head_p, rest[1:])), np.concatenate((head_d, directions[n_smooth:])),
-            np.concatenate((head_k, curvatures[n_smooth:])), len(head_d), goal, tol_xy, tol_yaw, n_smooth,
-            c_raw, int(round(cusp_length / mo.step)),
+            model, mo, whole_p, whole_d, whole_k, n_head, goal, tol_xy, tol_yaw, n_smooth, c_raw,
+            int(round(cusp_length / mo.step)),
         )  # fmt: skip
-    rest = replay(head_p[-1], directions[n_smooth:], curvatures[n_smooth:], mo.step)
-    return (
-        np.vstack((head_p, rest[1:])),
-        np.concatenate((head_d, directions[n_smooth:])),
-        np.concatenate((head_k, curvatures[n_smooth:])),
-        len(head_d),
-    )
+    return with_rest(head_p, head_d, head_k, directions[n_smooth:], curvatures[n_smooth:], mo.step)
+
+
+def with_rest(head_p: np.ndarray, head_d: np.ndarray, head_k: np.ndarray, rest_d: np.ndarray,
+              rest_k: np.ndarray, step: float):  # fmt: skip
+    """A new head of a path joined to the rest's motions (``rest_d``, ``rest_k``) replayed from its
+    end: (poses, directions, curvatures, motions in the head)."""
+    rest = replay(head_p[-1], rest_d, rest_k, step)
+    return (np.vstack((head_p, rest[1:])), np.concatenate((head_d, rest_d)), np.concatenate((head_k, rest_k)),
+            len(head_d))  # fmt: skip
 
