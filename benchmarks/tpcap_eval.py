@@ -23,7 +23,7 @@ import sys
 import time
 from pathlib import Path
 
-from parkplan.planner import PlannerSettings
+from parkplan.planner import PlannerSettings, warm_up
 from parkplan.tpcap_eval import STEER_DEGS, CaseResult, evaluate_tpcap, grid_figure, table
 
 DEFAULT_DIR = Path(__file__).resolve().parents[2] / "shared" / "benchmarks" / "tpcap"
@@ -59,6 +59,7 @@ def main(argv: list[str] | None = None) -> int:
         print(f"error: {a.dir}: no TPCAP cases there (use --dir)", file=sys.stderr)
         return 2
     settings = PlannerSettings(stop=a.stop, max_steps=a.max_steps, time_limit_s=a.time_limit)
+    warm_up()  # load the kernels first: the first case's times must not include it
     if a.grid is not None:
         plans = grid_figure(a.dir, a.grid, a.grid_steer_deg, a.grid_seed, settings, a.cases)
         ok = sum(p.ok for p in plans)
