@@ -77,8 +77,9 @@ def per_step(seed: int = 1, repeats: int = 5) -> list[tuple[int, float]]:
 @njit
 def _queries(nodes, count, head, nxt, grid, q):
     s = 0
+    skip = np.full(nodes.shape[0], -1, dtype=np.int64)  # no node left out
     for i in range(q.shape[0]):
-        s += nearest(nodes, count, head, nxt, grid, q[i, 0], q[i, 1], q[i, 2])
+        s += nearest(nodes, count, head, nxt, grid, q[i, 0], q[i, 1], q[i, 2], skip, 0)
     return s
 
 

@@ -1,6 +1,7 @@
 """The growth kernel's nearest-neighbour grid (:func:`parkplan.rrt.nearest`): exactly the linear
 scan's answer (lowest index on a tie), also for queries far from the tree and for trees holding
-exact copies of a pose, which are left out of the grid."""
+exact copies of a pose, which are left out of the grid, and with nodes left out of one query
+(the growth kernel's next-nearest retry)."""
 
 from __future__ import annotations
 
@@ -11,9 +12,14 @@ from parkplan.poses import pose_distance
 from parkplan.rrt import _build_grid, _insert, nearest
 
 
-def _scan(nodes: np.ndarray, count: int, q: np.ndarray) -> int:
-    d = [pose_distance(*nodes[i], *q) for i in range(count)]
-    return int(np.argmin(d))  # the first of equal minima, as the kernel's scan
+def _scan(nodes: np.ndarray, count: int, q: np.ndarray, left_out=()) -> int:
+    d = [np.inf if i in left_out else pose_distance(*nodes[i], *q) for i in range(count)]
+    return int(np.argmin(d)) if np.isfinite(min(d)) else -1  # the first of equal minima, as the kernel's
+
+
+def _near(nodes, count, head, nxt, grid, q, skip=None, stamp=0) -> int:
+    skip = np.full(len(nodes), -1, dtype=np.int64) if skip is None else skip
+    return nearest(nodes, count, head, nxt, grid, *q, skip, stamp)
 
 
 def _tree(rng: np.random.Generator, n: int, copies: bool) -> np.ndarray:
@@ -43,7 +49,7 @@ def test_grid_answers_like_the_scan(copies: bool) -> None:
     for k in range(n // 3, n):  # the rest joins one by one, as in the growth kernel
         _insert(head, nxt, grid, nodes, k)
     for p in q:
-        assert nearest(nodes, n, head, nxt, grid, *p) == _scan(nodes, n, p)
+        assert _near(nodes, n, head, nxt, grid, p) == _scan(nodes, n, p)
 
 
 def test_copies_stay_out_of_the_grid() -> None:
@@ -57,4 +63,23 @@ def test_copies_stay_out_of_the_grid() -> None:
             listed.add(int(m))
             m = nxt[m]
     assert listed == set(range(0, 600, 2))  # the first of each pair only
-    assert nearest(nodes, 600, head, nxt, grid, 10.0, 0.0, 0.0) == 200
+    assert _near(nodes, 600, head, nxt, grid, (10.0, 0.0, 0.0)) == 200
+
+
+@pytest.mark.parametrize("n", [100, 1500])  # the scan, and the grid's rings
+def test_nodes_left_out_of_a_query(n: int) -> None:
+    rng = np.random.default_rng(5)
+    nodes = _tree(rng, n, copies=False)
+    head, nxt, grid = _build_grid(nodes, n, nodes[:1], nodes[None, :n])
+    skip = np.full(len(nodes), -1, dtype=np.int64)
+    for stamp, q in enumerate(nodes[rng.integers(n, size=40)] + 0.05):
+        left = []
+        for _ in range(3):  # leave out the nearest, then the next: each answer is the scan's without them
+            got = _near(nodes, n, head, nxt, grid, q, skip, stamp)
+            assert got == _scan(nodes, n, q, left)
+            skip[got] = stamp
+            left.append(got)
+    # A mark from an earlier query (another stamp) leaves nothing out; all marked: no answer.
+    assert _near(nodes, n, head, nxt, grid, nodes[0], skip, 10_000) == _scan(nodes, n, nodes[0])
+    skip[:n] = 7
+    assert _near(nodes, n, head, nxt, grid, nodes[0], skip, 7) == -1

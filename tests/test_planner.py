@@ -10,7 +10,7 @@ import shapely
 
 from parkplan.collision import CollisionChecker
 from parkplan.lots import echelon_lot, parallel_lot, perpendicular_lot
-from parkplan.planner import PlannerSettings, plan
+from parkplan.planner import ParkingPlanner, PlannerSettings, plan
 from parkplan.result import SOURCE_RRT, SOURCE_TREE, Status
 from parkplan.verify import verify_result
 
@@ -161,3 +161,29 @@ def test_checker_reuse_gives_same_path():
     a = plan(scenario, EARLY, seed=5, checker=checker)
     b = plan(scenario, EARLY, seed=5)
     np.testing.assert_array_equal(a.path.poses, b.path.poses)
+
+
+def test_next_nearest_retry_setting() -> None:
+    with pytest.raises(ValueError, match="nearest_alternates"):
+        PlannerSettings(nearest_alternates=-1)
+    with pytest.raises(ValueError, match="nearest_alternates"):
+        PlannerSettings(nearest_alternates=1.5)
+    # The default leaves basic RRT the paper's step (no retry), step for step.
+    sc = perpendicular_lot()
+    a = plan(sc, PlannerSettings(method="rrt", max_steps=3000), seed=4)
+    b = plan(sc, PlannerSettings(method="rrt", max_steps=3000, nearest_alternates=0), seed=4)
+    assert a.stats["rrt_steps"] == b.stats["rrt_steps"]
+    assert np.array_equal(a.search_tree.nodes, b.search_tree.nodes)
+
+
+def test_next_nearest_retry_unsticks_a_long_route() -> None:
+    """50 m before the slot the frontier sticks against the parked row (rrt.py); with the retry
+    the planner needs far fewer steps, and every path still verifies."""
+    sc = perpendicular_lot(neighbours=22, start=(-50.0, 3.25, 0.0))
+    steps = {}
+    for alt in (0, 1):
+        planner = ParkingPlanner(sc, PlannerSettings(stop="early", nearest_alternates=alt))
+        results = [planner.plan(seed) for seed in range(4)]
+        assert all(r.success and verify_result(sc, r).ok for r in results)
+        steps[alt] = np.median([r.stats["rrt_steps"] for r in results])
+    assert steps[1] < 0.6 * steps[0]

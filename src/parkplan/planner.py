@@ -27,6 +27,13 @@ uniform over the scenario bounds (or, without bounds, the region of :mod:`parkpl
 routes over five car lengths half of them near the tree's frontier, the route guide there),
 rejected while in collision (at most ``sample_tries`` tries).
 
+Beyond the paper: a step whose nearest node cannot move towards the sample tries the next nearest
+node (``nearest_alternates``; 0 is the paper's step, which is skipped; :mod:`parkplan.rrt`). The
+default (None) gives the model-based method one retry and leaves basic RRT the paper's Algorithm 2
+step for step, the baseline as the paper ran it. In the built-in lots the model-based planner's
+nearest node is never stuck that way (same paths with or without); on long routes the retry saves
+most of the steps.
+
 Beyond the paper, for the model-based method only: where the smoothed RRT part still shuffles
 (short runs forward and back), :mod:`parkplan.cusp_repair` gives the smoother's cusp pass a
 Hybrid A* route to follow (``settings.repair``); it never runs on the three built-in lots.
@@ -76,6 +83,7 @@ class PlannerSettings:
     collision_resolution: float = 0.05
     safety_margin: float = 0.0
     sample_tries: int = 8
+    nearest_alternates: int | None = None
     smooth: bool = True
     tree: TreeSettings = field(default_factory=TreeSettings)
     region: RegionSettings = field(default_factory=RegionSettings)
@@ -89,6 +97,9 @@ class PlannerSettings:
         for name in ("batch_steps", "max_steps", "sample_tries"):
             if int(getattr(self, name)) < 1:
                 raise ValueError(f"{name}: must be at least 1, got {getattr(self, name)!r}")
+        alt = self.nearest_alternates
+        if alt is not None and (isinstance(alt, bool) or not isinstance(alt, (int, np.integer)) or alt < 0):
+            raise ValueError(f"nearest_alternates: must be None or a non-negative integer, got {alt!r}")
         for name in ("time_limit_s", "goal_tolerance_xy", "goal_tolerance_yaw", "collision_resolution"):
             if not getattr(self, name) > 0:
                 raise ValueError(f"{name}: must be positive, got {getattr(self, name)!r}")
@@ -337,6 +348,7 @@ def _search(planner: ParkingPlanner, rng, stats: dict) -> PlanResult:
     status, reason = None, ""
     point = s.method == "rrt"  # basic RRT's "target tree" is the goal pose alone
     miss = "goal not reached" if point else "no connection"
+    alternates = s.nearest_alternates if s.nearest_alternates is not None else 0 if point else 1
     while status is None:
         n = min(s.batch_steps, s.max_steps - steps)
         tree.reserve(n)
@@ -347,7 +359,7 @@ def _search(planner: ParkingPlanner, rng, stats: dict) -> PlanResult:
             tree.count, pk.conn_poses, pk.conn_rel, pk.conn_goal, pk.order, ptr,
             s.goal_tolerance_xy, s.goal_tolerance_yaw, pk.line_poses, pk.line_len, pk.line_dirs,
             pk.line_kappas, pk.conn_line, pk.conn_index, u, samples, s.target_bias,
-            s.stop == "early", best,
+            s.stop == "early", best, alternates,
         )  # fmt: skip
         steps += ran
         if best[0] >= 0:

@@ -11,6 +11,16 @@ pose A joins the tree.
 When every angle in the chosen direction collides, the node is remembered as blocked in that
 direction, so the next sample that picks it fails at once, as the full scan would.
 
+Next-nearest retry (``alternates``, ours; 0 is the paper's Algorithm 2, which then skips the step).
+When the nearest node cannot move towards the sample (blocked, or every angle collides), the
+nearest of the other nodes is tried, up to ``alternates`` more times. On long routes the node
+nearest to everything ahead is often pressed against the parked row with its forward angles all
+blocked, so every target-biased step chose it and failed, and only a free-space sample near
+another node moved the tree on (``docs/PERFORMANCE.md``, growth); with one retry the lot with the
+start 100 m before the slot needs a median 1674 steps instead of 5903 (20 seeds). In the built-in
+lots the model-based planner's nearest node is never stuck this way: its paths there are the same
+with or without (basic RRT's are not; the planner leaves it at 0 by default).
+
 Connection. The lines of the target tree are fixed motion sequences, so replaying line l's motions
 from any pose A (instead of from its node T) ends exactly at A * (T^-1 * goal_l). A new node A
 connects to node T when that end lies within the goal tolerance of the line's parked pose and the
@@ -175,7 +185,7 @@ def _build_grid(nodes: np.ndarray, count: int, targets: np.ndarray, samples: np.
 @njit(cache=True)
 def nearest(
     nodes: np.ndarray, count: int, head: np.ndarray, nxt: np.ndarray, grid: np.ndarray,
-    px: float, py: float, pyaw: float,
+    px: float, py: float, pyaw: float, skip: np.ndarray, stamp: int,
 ) -> int:  # fmt: skip
     """Index of the tree node nearest to (px, py, pyaw) under the paper's distance d.
 
@@ -185,14 +195,18 @@ def nearest(
     the time per query does not grow with the tree. Rings are clipped to the box of occupied
     cells. A sparse tree in a large region would still make the rings visit many empty cells;
     once they have visited more than four cells per node, the scan takes over.
+
+    Nodes with ``skip[i] == stamp`` are left out (the growth kernel's next-nearest retry); -1 if
+    every node is.
     """
     bi = -1
     if count > NN_LINEAR:
-        bi, best = _ring_search(nodes, head, nxt, grid, px, py, pyaw, count)
+        bi, best = _ring_search(nodes, head, nxt, grid, px, py, pyaw, count, skip, stamp)
     if bi < 0:  # small tree, or the rings would visit more cells than there are nodes
-        bi = 0
         best = np.inf
         for i in range(count):
+            if skip[i] == stamp:
+                continue
             d = pose_distance(nodes[i, 0], nodes[i, 1], nodes[i, 2], px, py, pyaw)
             if d < best:
                 best = d
@@ -201,7 +215,7 @@ def nearest(
 
 
 @njit(cache=True)
-def _ring_search(nodes, head, nxt, grid, px, py, pyaw, count):
+def _ring_search(nodes, head, nxt, grid, px, py, pyaw, count, skip, stamp):
     """Grid part of :func:`nearest`; returns (-1, inf) once it would cost more than a scan.
 
     Only the part of each ring inside the box of occupied cells is visited, and the rings start
@@ -236,6 +250,9 @@ def _ring_search(nodes, head, nxt, grid, px, py, pyaw, count):
                     visited += 1
                     n = head[j * nx + i]
                     while n >= 0:
+                        if skip[n] == stamp:
+                            n = nxt[n]
+                            continue
                         d = pose_distance(nodes[n, 0], nodes[n, 1], nodes[n, 2], px, py, pyaw)
                         if d < best or (d == best and n < bi):
                             best = d
@@ -273,11 +290,13 @@ def grow(
     bias: float,
     early: bool,
     best: np.ndarray,
+    alternates: int,
 ):
     """Run ``len(u_choice)`` RRT steps (module docstring); update the tree arrays in place.
 
     ``best`` holds (node, target, path cost) of the cheapest connection found so far, node -1
-    if none. With ``early`` the kernel returns at the first connection.
+    if none. With ``early`` the kernel returns at the first connection. ``alternates``: how many
+    next-nearest nodes a step tries when the nearest cannot move (module docstring).
 
     Returns
     -------
@@ -293,6 +312,7 @@ def grow(
     yaw_sorted = targets[yaw_order, 2].copy()
     head, nxt, grid = _build_grid(nodes, count, targets, samples)
     blocked = np.zeros((nodes.shape[0], 2), dtype=np.bool_)
+    skip = np.full(nodes.shape[0], -1, dtype=np.int64)  # step at which a node was left out of the query
     for it in range(u_choice.shape[0]):
         if u_choice[it] < bias:
             j = order[ptr]
@@ -304,15 +324,21 @@ def grow(
                 px, py, pyaw = samples[it, m, 0], samples[it, m, 1], samples[it, m, 2]
                 if pose_free(model, px, py, pyaw):
                     break
-        nn = nearest(nodes, count, head, nxt, grid, px, py, pyaw)
-        nx, ny, nyaw = nodes[nn, 0], nodes[nn, 1], nodes[nn, 2]
-        dr, k = best_candidate(mo, nx, ny, nyaw, px, py, pyaw, True)
-        side = 0 if dr > 0 else 1
-        if blocked[nn, side]:  # every angle in this direction collides: known, skip the scan
-            continue
-        ok, ax, ay, ayaw, dr, k = resolve(model, mo, nx, ny, nyaw, px, py, pyaw, dr, k)
+        ok = False
+        for _ in range(alternates + 1):  # the nearest, then up to ``alternates`` next nearest
+            nn = nearest(nodes, count, head, nxt, grid, px, py, pyaw, skip, it)
+            if nn < 0:
+                break
+            nx, ny, nyaw = nodes[nn, 0], nodes[nn, 1], nodes[nn, 2]
+            dr, k = best_candidate(mo, nx, ny, nyaw, px, py, pyaw, True)
+            side = 0 if dr > 0 else 1
+            if not blocked[nn, side]:  # else every angle in this direction collides: known, no scan
+                ok, ax, ay, ayaw, dr, k = resolve(model, mo, nx, ny, nyaw, px, py, pyaw, dr, k)
+                blocked[nn, side] = not ok
+            if ok:
+                break
+            skip[nn] = it
         if not ok:
-            blocked[nn, side] = True
             continue
         if count >= nodes.shape[0]:
             continue
