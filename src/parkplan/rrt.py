@@ -17,7 +17,8 @@ nearest of the other nodes is tried, up to ``alternates`` more times. On long ro
 nearest to everything ahead is often pressed against the parked row with its forward angles all
 blocked, so every target-biased step chose it and failed, and only a free-space sample near
 another node moved the tree on (``docs/PERFORMANCE.md``, growth); with one retry the lot with the
-start 100 m before the slot needs a median 1674 steps instead of 5903 (20 seeds). In the built-in
+start 100 m before the slot needs a median 2506 steps instead of 5970 (``benchmarks/growth.py``,
+40 seeds). In the built-in
 lots the model-based planner's nearest node is never stuck this way: its paths there are the same
 with or without (basic RRT's are not; the planner leaves it at 0 by default).
 
