@@ -24,7 +24,7 @@ def brute_transition(model, x, y, yaw, t_kappa, kappa, s, n_trans, max_arc, per)
         return int(np.argmax(runs == max_arc)), max_arc
     need = (runs.max() // per) * per
     if need < per:
-        return -1, int(runs.max())
+        return -1, 0
     return int(np.argmax(runs >= need)), int(need)
 
 

@@ -336,14 +336,26 @@ def free_run(
 
 
 @njit(cache=True)
-def _run_at_least(model, x, y, yaw, kappa, s, need: int) -> int:
-    """free_run up to ``need`` motions, checking motion ``need - 1`` first (it usually fails).
+def _motion_free_at(model, x, y, yaw, kappa, s, k: int) -> bool:
+    """Is motion k of the run (kappa, s) from this pose free?
 
-    Its start comes from one arc of ``need - 1`` motions' length, not from as many steps: the same
-    pose to rounding (about 1e-15 m), and this pre-check only decides whether the exact count runs.
+    Its start comes from one arc of k motions' length, not from k steps: the same pose to rounding
+    (about 1e-15 m); this pre-check only decides whether the exact count runs.
     """
-    px, py, pyaw = arc_step(x, y, yaw, kappa, (need - 1) * s)
-    if not motion_free(model, px, py, pyaw, kappa, s):
+    px, py, pyaw = arc_step(x, y, yaw, kappa, k * s)
+    return motion_free(model, px, py, pyaw, kappa, s)
+
+
+@njit(cache=True)
+def _run_at_least(model, x, y, yaw, kappa, s, need: int, hint: int) -> int:
+    """free_run up to ``need`` motions, 0 at once if motion ``hint`` or ``need - 1`` collides.
+
+    Those two are checked first because they usually collide: ``hint`` is where the longest run so
+    far ended (the neighbouring transitions' runs end at the same obstacle), ``need - 1`` the last.
+    """
+    if hint < need - 1 and not _motion_free_at(model, x, y, yaw, kappa, s, hint):
+        return 0
+    if not _motion_free_at(model, x, y, yaw, kappa, s, need - 1):
         return 0
     return free_run(model, x, y, yaw, kappa, s, need)
 
@@ -365,39 +377,36 @@ def shortest_transition(
 
     Exactly what trying every m would give: the first m whose run is full (``max_arc``); failing
     that, the longest run M over all m, rounded down to whole node spacings T = (M // per) * per,
-    and the first m whose run reaches T. A run only matters if it beats the best so far, so each m
-    first checks the one motion that would beat it, which usually collides and ends the work for m.
-    Every m before the one where the best first reached T has a shorter run (at most the best so
-    far), so that m is the answer and needs no second pass.
+    and the first m whose run reaches T.
 
-    Returns (m, run length), or (-1, best) if no run reaches ``per`` motions.
+    Only T matters, not M, so the search keeps the level L (whole spacings reached so far) and asks
+    of each m only whether its run reaches the next level, L + per (or ``max_arc``): one or two
+    motions that usually collide (:func:`_run_at_least`) end the work for most m, and a run is
+    counted out only when it raises the level, at most ``max_arc // per`` times. The m that last
+    raised the level is the answer: every earlier m fell short of a lower level. (Asking "does it
+    beat the longest run so far" instead gives the same answer but counts out every small gain:
+    about twice the motion tests in the built-in perpendicular lot.)
+
+    Returns (m, T), or (-1, 0) if no run reaches ``per`` motions.
     """
     model = borrowed(model)  # read-only: no reference counting below (borrowed.py)
-    best = 0
-    first_m = np.empty(n_trans + 1, dtype=np.int64)  # improvements: at m, the best became first_best
-    first_best = np.empty(n_trans + 1, dtype=np.int64)
-    n_imp = 0
+    level, longest, found = 0, 0, -1
     px, py, pyaw = x, y, yaw
     for m in range(n_trans + 1):
-        run = _run_at_least(model, px, py, pyaw, kappa, s, best + 1)
-        if run == best + 1:  # motions 0..best are free: count on from there
+        need = min(level + per, max_arc)
+        run = _run_at_least(model, px, py, pyaw, kappa, s, need, longest)
+        if run == need:  # motions 0..need-1 are free: count on from there
             qx, qy, qyaw = px, py, pyaw
             for _ in range(run):
                 qx, qy, qyaw = arc_step(qx, qy, qyaw, kappa, s)
-            best = run + free_run(model, qx, qy, qyaw, kappa, s, max_arc - run)
-            if best == max_arc:
-                return m, best
-            first_m[n_imp] = m
-            first_best[n_imp] = best
-            n_imp += 1
+            longest = run + free_run(model, qx, qy, qyaw, kappa, s, max_arc - run)
+            if longest == max_arc:
+                return m, longest
+            level, found = (longest // per) * per, m
         px, py, pyaw = arc_step(px, py, pyaw, t_kappa, s)
-    need = (best // per) * per
-    if need < per:
-        return -1, best
-    for q in range(n_imp):
-        if first_best[q] >= need:
-            return first_m[q], need
-    return -1, best
+    if level < per:
+        return -1, 0
+    return found, level
 
 
 def _drive(start: np.ndarray, segments: list[tuple[float, int, int]], step: float):
