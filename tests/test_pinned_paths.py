@@ -7,7 +7,10 @@ shortcuts that add a direction change; the raw (unsmoothed) path pins the search
 perpendicular rows were re-recorded when the perpendicular target tree's complete lines started to
 run on past 10 m where free (``TreeSettings.max_line_length``), which changes what that tree holds,
 and the smoothed paths of perpendicular and parallel/early/0 once more when smoothing got its cusp
-pass (fewer direction changes on purpose).
+pass (fewer direction changes on purpose). The tracking join (``rrt.track``, seventh session) changes
+the early-stop runs perpendicular/0 and parallel/0, whose first connection it makes: those two are
+pinned with it off (the search unchanged, as recorded) and on (the new default), the others hold
+either way.
 """
 
 from __future__ import annotations
@@ -18,25 +21,32 @@ from parkplan.lots import builtin_scenario
 from parkplan.planner import PlannerSettings, plan
 
 PINNED = [
-    # scenario, stop rule, seed, RRT steps, raw path steps, raw pose sum, smoothed steps, smoothed pose sum
-    ("perpendicular", "paper", 0, 1000, 194, 118.835225, 201, 242.211314),
-    ("perpendicular", "paper", 1, 1000, 195, 139.726884, 179, 27.229646),
-    ("perpendicular", "early", 0, 812, 264, 676.048572, 238, 523.896877),
-    ("perpendicular", "early", 1, 211, 204, 210.104597, 202, 211.993524),
-    ("parallel", "paper", 0, 1000, 241, 702.431713, 241, 702.431713),
-    ("parallel", "paper", 1, 1000, 223, 602.756219, 220, 607.647693),
-    ("parallel", "early", 0, 287, 259, 878.546549, 257, 878.025201),
-    ("parallel", "early", 1, 235, 223, 602.756219, 220, 607.647693),
-    ("echelon", "paper", 0, 1000, 109, -276.247634, 109, -276.247634),
-    ("echelon", "paper", 1, 1000, 109, -276.163092, 109, -276.163092),
-    ("echelon", "early", 0, 49, 110, -276.978533, 110, -276.978533),
-    ("echelon", "early", 1, 27, 109, -276.163092, 109, -276.163092),
+    # scenario, stop rule, seed, RRT steps, raw path steps, raw pose sum, smoothed steps, smoothed pose sum,
+    # tracking join on (the default) or off
+    ("perpendicular", "paper", 0, 1000, 194, 118.835225, 201, 242.211314, True),
+    ("perpendicular", "paper", 1, 1000, 195, 139.726884, 179, 27.229646, True),
+    ("perpendicular", "early", 0, 812, 264, 676.048572, 238, 523.896877, False),
+    ("perpendicular", "early", 0, 770, 263, 666.175429, 194, 184.047997, True),
+    ("perpendicular", "early", 1, 211, 204, 210.104597, 202, 211.993524, True),
+    ("parallel", "paper", 0, 1000, 241, 702.431713, 241, 702.431713, True),
+    ("parallel", "paper", 1, 1000, 223, 602.756219, 220, 607.647693, True),
+    ("parallel", "early", 0, 287, 259, 878.546549, 257, 878.025201, False),
+    ("parallel", "early", 0, 286, 259, 880.016488, 255, 841.179320, True),
+    ("parallel", "early", 1, 235, 223, 602.756219, 220, 607.647693, True),
+    ("echelon", "paper", 0, 1000, 109, -276.247634, 109, -276.247634, True),
+    ("echelon", "paper", 1, 1000, 109, -276.163092, 109, -276.163092, True),
+    ("echelon", "early", 0, 49, 110, -276.978533, 110, -276.978533, True),
+    ("echelon", "early", 1, 27, 109, -276.163092, 109, -276.163092, True),
 ]
 
 
-@pytest.mark.parametrize(("name", "stop", "seed", "steps", "raw_n", "raw_sum", "n_steps", "pose_sum"), PINNED)
-def test_pinned_path(name, stop, seed, steps, raw_n, raw_sum, n_steps, pose_sum):
-    r = plan(builtin_scenario(name), PlannerSettings(stop=stop), seed=seed)
+COLUMNS = ("name", "stop", "seed", "steps", "raw_n", "raw_sum", "n_steps", "pose_sum", "track")
+
+
+@pytest.mark.parametrize(COLUMNS, PINNED)
+def test_pinned_path(name, stop, seed, steps, raw_n, raw_sum, n_steps, pose_sum, track):
+    settings = PlannerSettings(stop=stop) if track else PlannerSettings(stop=stop, track_motions=0)
+    r = plan(builtin_scenario(name), settings, seed=seed)
     assert r.success
     assert r.stats["rrt_steps"] == steps
     assert r.unsmoothed.n_steps == raw_n

@@ -187,3 +187,16 @@ def test_next_nearest_retry_unsticks_a_long_route() -> None:
         assert all(r.success and verify_result(sc, r).ok for r in results)
         steps[alt] = np.median([r.stats["rrt_steps"] for r in results])
     assert steps[1] < 0.6 * steps[0]
+
+
+def test_tracking_join_settings() -> None:
+    for bad in (dict(track_motions=-1), dict(track_lead=0), dict(track_basin_xy=-0.1),
+                dict(track_basin_yaw=float("nan"))):  # fmt: skip
+        with pytest.raises(ValueError, match=next(iter(bad))):
+            PlannerSettings(**bad)
+    # Basic RRT never tracks: its "tree" is the goal pose alone, and the setting leaves it alone.
+    sc = perpendicular_lot()
+    a = plan(sc, PlannerSettings(method="rrt", max_steps=3000), seed=4)
+    b = plan(sc, PlannerSettings(method="rrt", max_steps=3000, track_motions=0), seed=4)
+    assert np.array_equal(a.search_tree.nodes, b.search_tree.nodes)
+    assert a.stats["track_motions"] == 0 if a.success else "track_motions" not in a.stats

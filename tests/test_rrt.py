@@ -61,3 +61,31 @@ def test_tail_check_matches_brute_force(name: str) -> None:
         answers.append(expected)
         assert tail_free(model, step, *a, *t, poses, dirs, kap, at, n) == expected
     assert any(answers) and not all(answers)
+
+
+def test_tracking_join_connects_where_the_rigid_rest_collides() -> None:
+    """Perpendicular seed 28 (early stop): no rigid connection until step 1001; the tracking join
+    (rrt.track) connects earlier, and the path passes the independent verifier."""
+    from parkplan.verify import verify_result
+
+    sc = builtin_scenario("perpendicular")
+    rigid = ParkingPlanner(sc, PlannerSettings(stop="early", track_motions=0)).plan(28)
+    tracked = ParkingPlanner(sc, PlannerSettings(stop="early")).plan(28)
+    assert rigid.stats["rrt_steps"] > 1000 and rigid.stats["track_motions"] == 0
+    assert tracked.stats["rrt_steps"] < rigid.stats["rrt_steps"] and tracked.stats["track_motions"] > 0
+    assert verify_result(sc, tracked).ok and verify_result(sc, rigid).ok
+
+
+def test_rigid_connections_are_unchanged_by_tracking() -> None:
+    """A run whose first connection is rigid gives the same path with tracking on or off."""
+    sc = builtin_scenario("perpendicular")
+    on = ParkingPlanner(sc, PlannerSettings(stop="early"))
+    off = ParkingPlanner(sc, PlannerSettings(stop="early", track_motions=0))
+    same = 0
+    for seed in range(10):
+        a, b = on.plan(seed), off.plan(seed)
+        assert a.stats["rrt_steps"] <= b.stats["rrt_steps"]
+        if a.stats["track_motions"] == 0:
+            assert np.array_equal(a.path.poses, b.path.poses)
+            same += 1
+    assert same > 0

@@ -34,6 +34,16 @@ step for step, the baseline as the paper ran it. In the built-in lots the model-
 nearest node is never stuck that way (same paths with or without); on long routes the retry saves
 most of the steps.
 
+Beyond the paper, for the model-based method only: a tracking join (:func:`parkplan.rrt.track`,
+``track_motions``, ``track_lead``, ``track_basin_xy`` / ``track_basin_yaw``; 0 motions turns it
+off). Where a new RRT node is within the tolerance of a target-tree pose but
+the line's rest, moved rigidly onto it, collides (or, with a basin wider than the tolerance,
+where it is only near), the kernel drives from the node along the line with point pursuit in the
+line's direction until a rigid rest from there fits; the tracked motions join the RRT part (and
+are smoothed with it). A rigid connection always wins, so the tree and every run whose first
+connection is rigid are unchanged; with ``stop="paper"`` only batches with no rigid connection
+change. Basins default to the goal tolerance.
+
 Beyond the paper, for the model-based method only: where the smoothed RRT part still shuffles
 (short runs forward and back), :mod:`parkplan.cusp_repair` gives the smoother's cusp pass a
 Hybrid A* route to follow (``settings.repair``); it never runs on the three built-in lots.
@@ -57,6 +67,7 @@ from parkplan.frames import express_in, path_to_frame, poses_from
 from parkplan.poses import compose, mover
 from parkplan.pursuit import motions, within
 from parkplan.region import RegionSettings, SamplingRegion, sampling_region
+from parkplan.replay import replay
 from parkplan.result import SOURCE_RRT, SOURCE_TREE, Path, PlanResult, SearchTree, Status
 from parkplan.rrt import Tree, grow
 from parkplan.scenario import Scenario
@@ -84,6 +95,10 @@ class PlannerSettings:
     safety_margin: float = 0.0
     sample_tries: int = 8
     nearest_alternates: int | None = None
+    track_motions: int = 60
+    track_lead: int = 8
+    track_basin_xy: float | None = None
+    track_basin_yaw: float | None = None
     smooth: bool = True
     tree: TreeSettings = field(default_factory=TreeSettings)
     region: RegionSettings = field(default_factory=RegionSettings)
@@ -94,6 +109,13 @@ class PlannerSettings:
             raise ValueError(f"method: must be one of {', '.join(METHODS)}, got {self.method!r}")
         if self.stop not in STOP_RULES:
             raise ValueError(f"stop: must be one of {', '.join(STOP_RULES)}, got {self.stop!r}")
+        if int(self.track_motions) < 0:
+            raise ValueError(f"track_motions: must be non-negative (0: off), got {self.track_motions!r}")
+        if int(self.track_lead) < 1:
+            raise ValueError(f"track_lead: must be at least 1, got {self.track_lead!r}")
+        for name in ("track_basin_xy", "track_basin_yaw"):
+            if getattr(self, name) is not None and not getattr(self, name) >= 0:
+                raise ValueError(f"{name}: must be None or non-negative, got {getattr(self, name)!r}")
         for name in ("batch_steps", "max_steps", "sample_tries"):
             if int(getattr(self, name)) < 1:
                 raise ValueError(f"{name}: must be at least 1, got {getattr(self, name)!r}")
@@ -314,7 +336,8 @@ def plan(
     -------
     PlanResult
         In the scenario's frame. ``stats`` holds ``method``, ``stop``, ``rrt_steps``, ``tree_nodes``
-        (RRT), ``target_lines``, ``target_nodes``, ``target_strategy`` ("single", "shuffle-k", "search-k"),
+        (RRT), ``track_motions`` (motions of a tracking join, 0 for a rigid one), ``target_lines``,
+        ``target_nodes``, ``target_strategy`` ("single", "shuffle-k", "search-k"),
         ``slot_class``, ``slot_source``, ``slot_exits``, ``slot_gaps_m``, ``slot_mouth_angle_deg``
         (model method), ``region_area_m2``, ``prepare_time_s`` (collision model and target tree),
         ``tree_time_s`` (target tree), ``plan_time_s`` (search), ``smooth_time_s`` (with the cusp
@@ -342,7 +365,12 @@ def _search(planner: ParkingPlanner, rng, stats: dict) -> PlanResult:
     target, pk, mo = planner.target, planner.packed, planner.motions
     v = scenario.vehicle
     tree = Tree(scenario.start, min(s.batch_steps, s.max_steps) + 1)
-    best = np.array([-1.0, -1.0, np.inf])
+    best = np.array([-1.0, -1.0, np.inf, -1.0, 0.0])
+    n_track = s.track_motions if s.method == "model" else 0  # tracking join (rrt.track), model method
+    track_d = np.zeros(max(n_track, 1), dtype=np.int64)
+    track_k = np.zeros(max(n_track, 1), dtype=np.int64)
+    basin_xy = float(s.goal_tolerance_xy if s.track_basin_xy is None else s.track_basin_xy)
+    basin_yaw = float(s.goal_tolerance_yaw if s.track_basin_yaw is None else s.track_basin_yaw)
     ptr, steps = 0, 0
     ts = time.perf_counter()
     status, reason = None, ""
@@ -359,7 +387,8 @@ def _search(planner: ParkingPlanner, rng, stats: dict) -> PlanResult:
             tree.count, pk.conn_poses, pk.conn_rel, pk.conn_goal, pk.order, ptr,
             s.goal_tolerance_xy, s.goal_tolerance_yaw, pk.line_poses, pk.line_len, pk.line_dirs,
             pk.line_kappas, pk.conn_line, pk.conn_index, u, samples, s.target_bias,
-            s.stop == "early", best, alternates,
+            s.stop == "early", best, alternates, n_track, int(s.track_lead),
+            basin_xy, basin_yaw, track_d, track_k,
         )  # fmt: skip
         steps += ran
         if best[0] >= 0:
@@ -380,7 +409,17 @@ def _search(planner: ParkingPlanner, rng, stats: dict) -> PlanResult:
     rrt_poses = tree.nodes[idx]
     rrt_dirs = tree.direction[idx[1:]]
     rrt_kap = mo.kappa[tree.k[idx[1:]]]
+    n_tr = int(best[4]) if best[3] >= 0 else 0
+    stats["track_motions"] = n_tr
     line, at = int(pk.conn_line[j]), int(pk.conn_index[j])
+    if n_tr > 0:  # tracking join: the tracked motions join the RRT part (smoothed with it)
+        at = int(best[3])
+        td = track_d[:n_tr].copy()
+        tk = mo.kappa[track_k[:n_tr]]
+        tp = replay(np.ascontiguousarray(rrt_poses[-1]), td, tk, mo.step)
+        rrt_poses = np.vstack((rrt_poses, tp[1:]))
+        rrt_dirs = np.concatenate((rrt_dirs, td))
+        rrt_kap = np.concatenate((rrt_kap, tk))
     stats["connected_line"] = line
     stats["connected_index"] = at
     tm = time.perf_counter()

@@ -28,6 +28,19 @@ connects to node T when that end lies within the goal tolerance of the line's pa
 replayed remainder of the line is collision-free. The joined path is then exact motion by motion,
 and its end is within tolerance of the goal; there is no jump at the junction.
 
+Tracking join (ours, ``PlannerSettings.track_*``). Where A is within the tolerance of a
+candidate T but the rigidly moved rest collides (in the perpendicular lot typically where the
+fixed-angle arc passes the neighbour's corner: the small offset the tolerance allows, rotated,
+pushes the moved line into it), or, with a wider ``basin``, where A is only near T, the kernel
+drives from A along T's line instead (:func:`track`: point pursuit in the line's direction,
+aimed ``track_lead`` motions ahead, at most ``track_motions`` motions, each collision-free) until
+the rigid rest from some line pose T' ends within the tolerance and is free; the join is then
+the tracked motions plus the rest from T'. Only the nearest such candidate (in the moved end's
+distance to the parked pose) is tracked, once per new node, and only while no rigid connection
+exists, so a rigid connection is found exactly as before. Perpendicular lot, early stop, seeds
+0-2999: runs needing more than 1000 steps 18 -> 8 (basin 0.2 m / 4 deg: 6); paper rule, seeds
+0-199: every run 1000 steps (seed 28 needed 2000).
+
 Cyclic order ("in proper order", which the paper leaves open): outermost nodes of all lines first,
 then the next layer in, and so on, because the outer nodes lie in the aisle where the RRT arrives.
 Connection is tested against every pose of the lines' fixed-angle parts, not only the 20 nodes
@@ -47,6 +60,7 @@ from parkplan.borrowed import borrowed
 from parkplan.collision import CollisionModel, motion_free, pose_free
 from parkplan.poses import angle_diff, compose, mover, pose_distance
 from parkplan.pursuit import Motions, best_candidate, resolve, within
+from parkplan.vehicle import arc_step
 
 
 class Tree:
@@ -124,6 +138,148 @@ def tail_free(
         if not motion_free(model, px, py, pyaw, line_kappas[i], line_dirs[i] * step):
             return False
     return True
+
+
+@njit(cache=True)
+def horizon_ends(mo: Motions, lead: int) -> np.ndarray:
+    """ends[h, k]: the end (x, y, yaw) of the forward arc of h motions at steering k, in its start frame."""
+    ends = np.zeros((lead + 1, mo.kappa.shape[0], 3))
+    for h in range(1, lead + 1):
+        for k in range(mo.kappa.shape[0]):
+            ends[h, k, 0], ends[h, k, 1], ends[h, k, 2] = arc_step(0.0, 0.0, 0.0, mo.kappa[k], h * mo.step)
+    return ends
+
+
+@njit(cache=True)
+def _best_in_direction(ends: np.ndarray, x: float, y: float, yaw: float, tx: float, ty: float, tyaw: float,
+                       direction: int, horizon: int) -> int:  # fmt: skip
+    """Steering index whose arc of ``horizon`` motions in ``direction`` ends closest (d) to the target.
+
+    Point pursuit judged over the horizon instead of one motion: over one 0.1 m motion the steering
+    moves the end sideways by a second-order amount only, so one-motion pursuit of a line pose
+    matches the line's heading and never removes a sideways offset (it even lets it grow); over
+    the arc to the aimed pose the sideways offset counts. ``ends``: :func:`horizon_ends` (a
+    reverse arc ends at (-x, y, -yaw) of the forward one).
+    """
+    c = math.cos(yaw)
+    sn = math.sin(yaw)
+    dx = tx - x
+    dy = ty - y
+    qx = c * dx + sn * dy
+    qy = -sn * dx + c * dy
+    qyaw = angle_diff(tyaw, yaw)
+    best_d = np.inf
+    best_k = 0
+    for k in range(ends.shape[1]):
+        dyaw = angle_diff(qyaw, direction * ends[horizon, k, 2])
+        d = (qx - direction * ends[horizon, k, 0]) ** 2 + (qy - ends[horizon, k, 1]) ** 2 + dyaw * dyaw
+        if d < best_d:
+            best_d = d
+            best_k = k
+    return best_k
+
+
+@njit(cache=True)
+def _tail_hit(model, step, ax, ay, ayaw, tx, ty, tyaw, poses, dirs, kappas, start, stop, pinch) -> int:
+    """:func:`tail_free` as the index of a colliding motion (-1: free); motion ``pinch`` is tested first."""
+    gx, gy, gyaw = mover(ax, ay, ayaw, tx, ty, tyaw)
+    if start <= pinch < stop - 1:
+        px, py, pyaw = compose(gx, gy, gyaw, poses[pinch, 0], poses[pinch, 1], poses[pinch, 2])
+        if not motion_free(model, px, py, pyaw, kappas[pinch], dirs[pinch] * step):
+            return pinch
+    for i in range(stop - 2, start - 1, -1):
+        if i == pinch:
+            continue
+        px, py, pyaw = compose(gx, gy, gyaw, poses[i, 0], poses[i, 1], poses[i, 2])
+        if not motion_free(model, px, py, pyaw, kappas[i], dirs[i] * step):
+            return i
+    return -1
+
+
+@njit(cache=True)
+def track(
+    model: CollisionModel,
+    mo: Motions,
+    ends: np.ndarray,
+    ax: float,
+    ay: float,
+    ayaw: float,
+    poses: np.ndarray,
+    n_line: int,
+    dirs: np.ndarray,
+    kappas: np.ndarray,
+    cand: np.ndarray,
+    first: int,
+    tol_xy: float,
+    tol_yaw: float,
+    max_motions: int,
+    out_d: np.ndarray,
+    out_k: np.ndarray,
+):
+    """Tracking join (ours): drive from A along a target line until a rigid rest from there fits.
+
+    Used where A is close to line pose ``first`` but the line's rest, moved rigidly onto A,
+    collides (or A lies just outside the tolerance). Each motion is point pursuit in the line's
+    direction towards the line pose ``lead`` (``len(ends) - 1``) motions ahead of the line pose
+    closest to the car (searched forward only), its steering judged by the end of that steering's
+    arc to the aimed pose (:func:`_best_in_direction`); the motion must be collision-free
+    (Algorithm 1's fallback to the nearest free angles). After each motion, of the line poses i
+    near the car that are connection candidates (``cand[i] >= 0``: outside the hand-over gap, so
+    every motion in the slot is still the tree line's) the one whose rigid rest ends closest to
+    the parked pose is tested as in the growth kernel: that end within the tolerance, the rest
+    collision-free. Deterministic.
+
+    Returns (motions, index): the tracked motions are ``out_d[:motions]``, ``out_k[:motions]``
+    and the rest is the line from its pose ``index``; (-1, -1) if no pose fits within
+    ``max_motions`` motions.
+    """
+    lead = ends.shape[0] - 1
+    last = -1  # the innermost connection candidate: the rest starts outside the hand-over gap
+    for i in range(n_line):
+        if cand[i] >= 0:
+            last = i
+    gx, gy, gyaw = poses[n_line - 1, 0], poses[n_line - 1, 1], poses[n_line - 1, 2]
+    x, y, yaw = ax, ay, ayaw
+    c = first
+    pinch = -1
+    for m in range(max_motions):
+        bd = np.inf
+        bc = c
+        for i in range(c, min(c + lead + 3, last + 1)):
+            d = pose_distance(x, y, yaw, poses[i, 0], poses[i, 1], poses[i, 2])
+            if d < bd:
+                bd = d
+                bc = i
+        c = bc
+        if c >= last:
+            return -1, -1
+        t = min(c + lead, last)
+        dr = dirs[c]
+        k = _best_in_direction(ends, x, y, yaw, poses[t, 0], poses[t, 1], poses[t, 2], dr, max(t - c, 1))
+        ok, x, y, yaw, dr, k = resolve(model, mo, x, y, yaw, poses[t, 0], poses[t, 1], poses[t, 2], dr, k)
+        if not ok:
+            return -1, -1
+        out_d[m] = dr
+        out_k[m] = k
+        bi = -1
+        be = np.inf
+        for i in range(max(c - 1, 0), min(c + lead + 2, last + 1)):
+            if cand[i] < 0 or abs(angle_diff(yaw, poses[i, 2])) > tol_yaw:
+                continue
+            mx, my, myaw = mover(x, y, yaw, poses[i, 0], poses[i, 1], poses[i, 2])
+            fx, fy, fyaw = compose(mx, my, myaw, gx, gy, gyaw)
+            if within(fx, fy, fyaw, gx, gy, gyaw, tol_xy, tol_yaw):
+                e = pose_distance(fx, fy, fyaw, gx, gy, gyaw)
+                if e < be:
+                    be = e
+                    bi = i
+        if bi >= 0:
+            hit = _tail_hit(model, mo.step, x, y, yaw, poses[bi, 0], poses[bi, 1], poses[bi, 2], poses, dirs,
+                            kappas, bi, n_line, pinch)  # fmt: skip
+            if hit < 0:
+                return m + 1, bi
+            pinch = hit
+    return -1, -1
 
 
 #: Edge of the nearest-neighbour grid cells [m], and the tree size from which the grid is used.
@@ -292,12 +448,24 @@ def grow(
     early: bool,
     best: np.ndarray,
     alternates: int,
+    track_motions: int,
+    track_lead: int,
+    basin_xy: float,
+    basin_yaw: float,
+    track_d: np.ndarray,
+    track_k: np.ndarray,
 ):
     """Run ``len(u_choice)`` RRT steps (module docstring); update the tree arrays in place.
 
-    ``best`` holds (node, target, path cost) of the cheapest connection found so far, node -1
-    if none. With ``early`` the kernel returns at the first connection. ``alternates``: how many
-    next-nearest nodes a step tries when the nearest cannot move (module docstring).
+    ``best`` holds (node, target, path cost, rest index, tracked motions) of the cheapest
+    connection found so far, node -1 if none; rest index -1 for a rigid connection, else a
+    tracking join (:func:`track`, when ``track_motions`` > 0) whose motions are in ``track_d``,
+    ``track_k`` and whose rest is the target's line from its pose ``rest index``. A rigid
+    connection always beats a tracking join: the tree grows as without tracking, a run whose
+    first connection is rigid ends as before, and with ``stop="paper"`` a batch with any rigid
+    connection keeps the cheapest rigid one. With ``early`` the kernel returns at the first
+    connection. ``alternates``: how many next-nearest nodes a step tries when the nearest cannot
+    move (module docstring). Tracking (``track_*``, ``basin_*``): module docstring.
 
     Returns
     -------
@@ -314,6 +482,13 @@ def grow(
     head, nxt, grid = _build_grid(nodes, count, targets, samples)
     blocked = np.zeros((nodes.shape[0], 2), dtype=np.bool_)
     skip = np.full(nodes.shape[0], -1, dtype=np.int64)  # step at which a node was left out of the query
+    cand_at = np.full(line_poses.shape[:2], -1, dtype=np.int64)  # candidate of each line pose
+    for j in range(targets.shape[0]):
+        cand_at[node_line[j], node_index[j]] = j
+    scratch_d = np.zeros(max(track_motions, 1), dtype=np.int64)
+    scratch_k = np.zeros(max(track_motions, 1), dtype=np.int64)
+    win = max(tol_yaw, basin_yaw) if track_motions > 0 else tol_yaw
+    ends = horizon_ends(mo, max(track_lead, 1))
     for it in range(u_choice.shape[0]):
         if u_choice[it] < bias:
             j = order[ptr]
@@ -355,8 +530,10 @@ def grow(
         sa = math.sin(ayaw)
         # Only candidates whose heading is within tol_yaw can connect (module docstring): scan the
         # window of the yaw-sorted candidates, in two pieces where it wraps round +-pi.
-        lo = ayaw - tol_yaw
-        hi = ayaw + tol_yaw
+        lo = ayaw - win
+        hi = ayaw + win
+        tr_j = -1  # the tracking candidate: rigid rest collides, or A lies in the wider basin
+        tr_d = np.inf
         for piece in range(2):
             if piece == 0:
                 a = max(lo, -math.pi)
@@ -371,19 +548,24 @@ def grow(
             stop = np.searchsorted(yaw_sorted, b, side="right")
             for q in range(start, stop):
                 j = yaw_order[q]
-                if abs(angle_diff(ayaw, targets[j, 2])) > tol_yaw:
+                if abs(angle_diff(ayaw, targets[j, 2])) > win:
                     continue
                 fx = ax + ca * rel[j, 0] - sa * rel[j, 1]
                 fy = ay + sa * rel[j, 0] + ca * rel[j, 1]
                 fyaw = ayaw + rel[j, 2]
                 g = target_goal[j]
                 if not within(fx, fy, fyaw, g[0], g[1], g[2], tol_xy, tol_yaw):
+                    if track_motions > 0 and within(fx, fy, fyaw, g[0], g[1], g[2], basin_xy, basin_yaw):
+                        dd = pose_distance(fx, fy, fyaw, g[0], g[1], g[2])
+                        if dd < tr_d:
+                            tr_d = dd
+                            tr_j = j
                     continue
                 line = node_line[j]
                 total = cost[count] + (line_len[line] - 1 - node_index[j]) * mo.step
                 # Keep the cheapest connection; on a tie the earlier node, then the lower index.
                 worse = total > best[2] or (total == best[2] and (best[0] < count or j > best[1]))
-                if best[0] >= 0 and worse:
+                if best[0] >= 0 and best[3] < 0 and worse:  # a tracking join never blocks a rigid one
                     continue
                 t = targets[j]
                 if tail_free(model, mo.step, ax, ay, ayaw, t[0], t[1], t[2], line_poses[line],
@@ -391,6 +573,28 @@ def grow(
                     best[0] = count
                     best[1] = j
                     best[2] = total
+                    best[3] = -1
+                    best[4] = 0
+                elif track_motions > 0:
+                    dd = pose_distance(fx, fy, fyaw, g[0], g[1], g[2])
+                    if dd < tr_d:
+                        tr_d = dd
+                        tr_j = j
+        if tr_j >= 0 and not (best[0] >= 0 and best[3] < 0):  # no rigid connection so far
+            line = node_line[tr_j]
+            n_tr, jr = track(model, mo, ends, ax, ay, ayaw, line_poses[line], line_len[line],
+                             line_dirs[line], line_kappas[line], cand_at[line], node_index[tr_j], tol_xy,
+                             tol_yaw, track_motions, scratch_d, scratch_k)  # fmt: skip
+            if n_tr > 0:
+                total = cost[count] + (n_tr + line_len[line] - 1 - jr) * mo.step
+                if best[0] < 0 or total < best[2]:
+                    best[0] = count
+                    best[1] = tr_j
+                    best[2] = total
+                    best[3] = jr
+                    best[4] = n_tr
+                    track_d[:n_tr] = scratch_d[:n_tr]
+                    track_k[:n_tr] = scratch_k[:n_tr]
         count += 1
         if early and best[0] >= 0:
             return count, ptr, it + 1
