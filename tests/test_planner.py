@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import math
 
 import numpy as np
 import pytest
@@ -190,8 +191,9 @@ def test_next_nearest_retry_unsticks_a_long_route() -> None:
 
 
 def test_tracking_join_settings() -> None:
-    for bad in (dict(track_motions=-1), dict(track_lead=0), dict(track_basin_xy=-0.1),
-                dict(track_basin_yaw=float("nan"))):  # fmt: skip
+    nan = float("nan")
+    for bad in (dict(track_motions=-1), dict(track_lead=0), dict(track_basin_xy=-0.1, track_basin_yaw=0.1),
+                dict(track_basin_yaw=nan, track_basin_xy=0.1), dict(track_basin_xy=0.3)):  # fmt: skip
         with pytest.raises(ValueError, match=next(iter(bad))):
             PlannerSettings(**bad)
     # Basic RRT never tracks: its "tree" is the goal pose alone, and the setting leaves it alone.
@@ -200,3 +202,13 @@ def test_tracking_join_settings() -> None:
     b = plan(sc, PlannerSettings(method="rrt", max_steps=3000, track_motions=0), seed=4)
     assert np.array_equal(a.search_tree.nodes, b.search_tree.nodes)
     assert a.stats["track_motions"] == 0 if a.success else "track_motions" not in a.stats
+
+
+def test_tracking_basin_option_plans_verified_paths() -> None:
+    """With a basin, nodes merely near a tree line are tracked too; every path still verifies."""
+    sc = perpendicular_lot(neighbours=14, start=(-30.0, 3.25, 0.0))
+    s = PlannerSettings(stop="early", track_basin_xy=0.5, track_basin_yaw=math.radians(10.0))
+    planner = ParkingPlanner(sc, s)
+    results = [planner.plan(seed) for seed in range(3)]
+    assert all(r.success and verify_result(sc, r).ok for r in results)
+    assert any(r.stats["track_motions"] > 0 for r in results)

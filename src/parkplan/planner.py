@@ -35,14 +35,14 @@ nearest node is never stuck that way (same paths with or without); on long route
 most of the steps.
 
 Beyond the paper, for the model-based method only: a tracking join (:func:`parkplan.rrt.track`,
-``track_motions``, ``track_lead``, ``track_basin_xy`` / ``track_basin_yaw``; 0 motions turns it
-off). Where a new RRT node is within the tolerance of a target-tree pose but
-the line's rest, moved rigidly onto it, collides (or, with a basin wider than the tolerance,
-where it is only near), the kernel drives from the node along the line with point pursuit in the
-line's direction until a rigid rest from there fits; the tracked motions join the RRT part (and
-are smoothed with it). A rigid connection always wins, so the tree and every run whose first
-connection is rigid are unchanged; with ``stop="paper"`` only batches with no rigid connection
-change. Basins default to the goal tolerance.
+``track_motions``, ``track_lead``; 0 motions turns it off). Where a new RRT node is within the
+tolerance of a target-tree pose but the line's rest, moved rigidly onto it, collides, the kernel
+drives from the node along the line with point pursuit in the line's direction until a rigid rest
+from there fits; the tracked motions join the RRT part (and are smoothed with it). A rigid
+connection always wins, so the tree and every run whose first connection is rigid are unchanged;
+with ``stop="paper"`` only batches with no rigid connection change. ``track_basin_xy`` /
+``track_basin_yaw`` (default None: off) also track from nodes that are only that near a
+connection candidate.
 
 Beyond the paper, for the model-based method only: where the smoothed RRT part still shuffles
 (short runs forward and back), :mod:`parkplan.cusp_repair` gives the smoother's cusp pass a
@@ -116,6 +116,8 @@ class PlannerSettings:
         for name in ("track_basin_xy", "track_basin_yaw"):
             if getattr(self, name) is not None and not getattr(self, name) >= 0:
                 raise ValueError(f"{name}: must be None or non-negative, got {getattr(self, name)!r}")
+        if (self.track_basin_xy is None) != (self.track_basin_yaw is None):
+            raise ValueError("track_basin_xy, track_basin_yaw: give both or neither")
         for name in ("batch_steps", "max_steps", "sample_tries"):
             if int(getattr(self, name)) < 1:
                 raise ValueError(f"{name}: must be at least 1, got {getattr(self, name)!r}")
@@ -369,8 +371,8 @@ def _search(planner: ParkingPlanner, rng, stats: dict) -> PlanResult:
     n_track = s.track_motions if s.method == "model" else 0  # tracking join (rrt.track), model method
     track_d = np.zeros(max(n_track, 1), dtype=np.int64)
     track_k = np.zeros(max(n_track, 1), dtype=np.int64)
-    basin_xy = float(s.goal_tolerance_xy if s.track_basin_xy is None else s.track_basin_xy)
-    basin_yaw = float(s.goal_tolerance_yaw if s.track_basin_yaw is None else s.track_basin_yaw)
+    basin_xy = float(s.track_basin_xy or 0.0) if n_track > 0 else 0.0
+    basin_yaw = float(s.track_basin_yaw or 0.0)
     ptr, steps = 0, 0
     ts = time.perf_counter()
     status, reason = None, ""

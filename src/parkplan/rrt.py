@@ -31,15 +31,17 @@ and its end is within tolerance of the goal; there is no jump at the junction.
 Tracking join (ours, ``PlannerSettings.track_*``). Where A is within the tolerance of a
 candidate T but the rigidly moved rest collides (in the perpendicular lot typically where the
 fixed-angle arc passes the neighbour's corner: the small offset the tolerance allows, rotated,
-pushes the moved line into it), or, with a wider ``basin``, where A is only near T, the kernel
-drives from A along T's line instead (:func:`track`: point pursuit in the line's direction,
-aimed ``track_lead`` motions ahead, at most ``track_motions`` motions, each collision-free) until
-the rigid rest from some line pose T' ends within the tolerance and is free; the join is then
-the tracked motions plus the rest from T'. Only the nearest such candidate (in the moved end's
-distance to the parked pose) is tracked, once per new node, and only while no rigid connection
-exists, so a rigid connection is found exactly as before. Perpendicular lot, early stop, seeds
-0-2999: runs needing more than 1000 steps 18 -> 8 (basin 0.2 m / 4 deg: 6); paper rule, seeds
-0-199: every run 1000 steps (seed 28 needed 2000).
+pushes the moved line into it), the kernel drives from A along T's line instead (:func:`track`:
+point pursuit in the line's direction, aimed ``track_lead`` motions ahead, at most
+``track_motions`` motions, each collision-free) until the rigid rest from some candidate T' ends
+within the tolerance and is free; the join is then the tracked motions plus the rest from T'.
+Only the nearest such candidate (in the moved end's distance to the parked pose) is tracked, once
+per new node, and only while no rigid connection exists, so a rigid connection is found exactly as
+before. Perpendicular lot, early stop, seeds 0-2999: runs needing more than 1000 steps 18 -> 8;
+paper rule, seeds 0-199: every run 1000 steps (seed 28 needed 2000). Optionally (``basin_xy`` > 0)
+a node that lies within ``basin_xy`` and ``basin_yaw`` of a candidate is tracked too (the nearest
+one) where no rest collided; off by default (docs/PERFORMANCE.md, Growth: it saves steps on long
+routes, not enough to change the growth verdict, and changes most early-stop paths).
 
 Cyclic order ("in proper order", which the paper leaves open): outermost nodes of all lines first,
 then the next layer in, and so on, because the outer nodes lie in the aisle where the RRT arrives.
@@ -487,7 +489,7 @@ def grow(
         cand_at[node_line[j], node_index[j]] = j
     scratch_d = np.zeros(max(track_motions, 1), dtype=np.int64)
     scratch_k = np.zeros(max(track_motions, 1), dtype=np.int64)
-    win = max(tol_yaw, basin_yaw) if track_motions > 0 else tol_yaw
+    win = max(tol_yaw, basin_yaw) if track_motions > 0 and basin_xy > 0.0 else tol_yaw
     ends = horizon_ends(mo, max(track_lead, 1))
     for it in range(u_choice.shape[0]):
         if u_choice[it] < bias:
@@ -532,8 +534,10 @@ def grow(
         # window of the yaw-sorted candidates, in two pieces where it wraps round +-pi.
         lo = ayaw - win
         hi = ayaw + win
-        tr_j = -1  # the tracking candidate: rigid rest collides, or A lies in the wider basin
+        tr_j = -1  # the tracking candidate whose rigid rest collides, else the nearest in the basin
         tr_d = np.inf
+        near_j = -1
+        near_d = np.inf
         for piece in range(2):
             if piece == 0:
                 a = max(lo, -math.pi)
@@ -555,11 +559,12 @@ def grow(
                 fyaw = ayaw + rel[j, 2]
                 g = target_goal[j]
                 if not within(fx, fy, fyaw, g[0], g[1], g[2], tol_xy, tol_yaw):
-                    if track_motions > 0 and within(fx, fy, fyaw, g[0], g[1], g[2], basin_xy, basin_yaw):
-                        dd = pose_distance(fx, fy, fyaw, g[0], g[1], g[2])
-                        if dd < tr_d:
-                            tr_d = dd
-                            tr_j = j
+                    if basin_xy > 0.0 and within(ax, ay, ayaw, targets[j, 0], targets[j, 1], targets[j, 2],
+                                                 basin_xy, basin_yaw):  # fmt: skip
+                        dd = pose_distance(ax, ay, ayaw, targets[j, 0], targets[j, 1], targets[j, 2])
+                        if dd < near_d:
+                            near_d = dd
+                            near_j = j
                     continue
                 line = node_line[j]
                 total = cost[count] + (line_len[line] - 1 - node_index[j]) * mo.step
@@ -580,6 +585,8 @@ def grow(
                     if dd < tr_d:
                         tr_d = dd
                         tr_j = j
+        if tr_j < 0:
+            tr_j = near_j
         if tr_j >= 0 and not (best[0] >= 0 and best[3] < 0):  # no rigid connection so far
             line = node_line[tr_j]
             n_tr, jr = track(model, mo, ends, ax, ay, ayaw, line_poses[line], line_len[line],
