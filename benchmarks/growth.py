@@ -11,10 +11,10 @@ Three measurements, each printed as a table and drawn in ``docs/img/growth.png``
    perpendicular lot plus N small posts (2 cm squares) in a 0.4 m strip along the far kerb of the
    aisle, N = 10, 100, 1000, so the problem stays the same and only the obstacle count grows.
 3. Model-based planning time against the distance from the start to the slot: 10, 15, 20, 30, 50,
-   70 and 100 m along a perpendicular lot long enough to hold it, with the route guide of
-   :mod:`parkplan.region` (the default; used where the route is longer than five car lengths, here
-   from 20 m on) and
-   without it (``RegionSettings(route_guide=False)``: the paper's uniform sampling).
+   70 and 100 m along a perpendicular lot long enough to hold it, with the default settings (the
+   paper's uniform sampling) and with the route guide of :mod:`parkplan.region` turned on
+   (``RegionSettings(route_guide=True)``, grey; it acts where the route is longer than five car
+   lengths, here from 20 m on; off by default since the seventh session).
 
    The lot is the same kind at every distance (:func:`at_distance`): the built-in perpendicular
    lot's stalls, aisle and walls, with ``ceil((d + 6) / 2.6)`` taken stalls on each side of the
@@ -193,14 +193,14 @@ def main() -> None:
     _table("model-based (early stop) vs extra obstacles", "n", obst)
     lots = {d: at_distance(d) for d in DISTANCES}
     dist = model_times(lots, args.seeds)
-    plain = model_times(lots, args.seeds, region=RegionSettings(route_guide=False))
-    for rows, what in ((dist, "route guide"), (plain, "no route guide")):
+    plain = model_times(lots, args.seeds, region=RegionSettings(route_guide=True))
+    for rows, what in ((dist, "the default: no route guide"), (plain, "route guide on")):
         _table(f"model-based (early stop, {what}) vs distance", "d [m]", rows, gap=True)
     out = Path(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)
     out.with_suffix(".json").write_text(dumps(
         {"per_step": steps, "nn_per_query": nn, "obstacles": obst, "distance": dist,
-         "distance_no_guide": plain}, indent=1
+         "distance_route_guide": plain}, indent=1
     ))  # fmt: skip
     _plot(steps, nn, obst, dist, plain, out)
     print(f"wrote {out} and {out.with_suffix('.json')}")
@@ -236,9 +236,9 @@ def _plot(steps, nn, obst, dist, plain, out: Path) -> None:
         if rows is dist:
             x = [r["label"] for r in plain]
             ax.plot(x, [1e3 * r["median_s"] for r in plain], "o-", color="0.6",
-                    label="no route guide: search + smooth, median")  # fmt: skip
+                    label="route guide on: search + smooth, median")  # fmt: skip
             ax.plot(x, [1e3 * r["p95_s"] for r in plain], "s--", color="0.6",
-                    label="no route guide: search + smooth, p95")  # fmt: skip
+                    label="route guide on: search + smooth, p95")  # fmt: skip
             ax.plot(x, [1e3 * rows[0]["median_s"] * d / x[0] for d in x], ":", color="k", lw=0.8,
                     label="proportional from 10 m (search + smooth)")  # fmt: skip
             ax.plot(x, [1e3 * rows[0]["total_median_s"] * d / x[0] for d in x], ":", color="tab:red", lw=0.8,

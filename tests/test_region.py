@@ -21,13 +21,17 @@ def long_lot(d: float) -> Scenario:
     return perpendicular_lot(neighbours=int(np.ceil((d + 6.0) / 2.6)), start=(-d, 3.25, 0.0))
 
 
+GUIDED = RegionSettings(route_guide=True)  # the guide is off by default (region.py); these tests test it
+
+
 def region_of(sc: Scenario, settings: RegionSettings | None = None):
-    return sampling_region(sc, express_in(sc, sc.goal), settings)
+    return sampling_region(sc, express_in(sc, sc.goal), settings or GUIDED)
 
 
 @pytest.mark.parametrize("make", [perpendicular_lot, parallel_lot, echelon_lot])
 def test_no_guide_on_the_builtin_lots(make) -> None:
-    # Their routes are two to three car lengths: the paper's sampling, the same samples as before.
+    # Even with the guide on, their routes are two to three car lengths: the paper's sampling, the
+    # same samples as before.
     sc = make()
     region = region_of(sc)
     assert region.guide is None
@@ -35,7 +39,7 @@ def test_no_guide_on_the_builtin_lots(make) -> None:
     a = region.draw(np.random.default_rng(3), (50, 8), tree)
     b = region.draw(np.random.default_rng(3), (50, 8))
     np.testing.assert_array_equal(a, b)
-    short = RegionSettings(guide_min_route_lengths=0.0)
+    short = RegionSettings(route_guide=True, guide_min_route_lengths=0.0)
     assert region_of(sc, short).guide is not None  # only the length rule kept it off
 
 
@@ -116,6 +120,7 @@ def test_settings_are_validated() -> None:
         with pytest.raises(ValueError, match="region.guide"):
             RegionSettings(**bad)
     assert region_of(long_lot(60.0), RegionSettings(route_guide=False)).guide is None
+    assert sampling_region(long_lot(60.0), express_in(long_lot(60.0), long_lot(60.0).goal)).guide is None
 
 
 def test_guide_makes_a_long_route_cheaper() -> None:

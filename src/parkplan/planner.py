@@ -23,8 +23,8 @@ the stats report it (``slot_class``, ``slot_source``: "file" or "classifier", an
 
 Choices where the paper is silent (all in :class:`PlannerSettings`): goal tolerance 0.1 m and
 2 deg; point pursuit's steering grid 1 deg; swept-footprint resolution 0.05 m; free-space samples
-uniform over the scenario bounds (or, without bounds, the region of :mod:`parkplan.region`; on
-routes over five car lengths half of them near the tree's frontier, the route guide there),
+uniform over the scenario bounds (or, without bounds, the region of :mod:`parkplan.region`; its
+route guide, half of them near the tree's frontier on long routes, is off by default),
 rejected while in collision (at most ``sample_tries`` tries).
 
 Beyond the paper: a step whose nearest node cannot move towards the sample tries the next nearest

@@ -30,7 +30,8 @@ Without bounds the box is derived in the goal frame (axes along and across the p
 So the planner never samples the whole plane, and the region moves with the problem (a moved,
 rotated or mirrored copy of a scenario gets the moved, rotated or mirrored region).
 
-Route guide (long routes; :class:`RouteGuide`). Uniform samples spread over a region whose area
+Route guide (long routes, ``route_guide=True``; off by default since the seventh session, see
+below; :class:`RouteGuide`). Uniform samples spread over a region whose area
 grows with the distance to the slot, so the few samples near the tree's frontier, which are what
 moves it on, thin out as the route gets longer; worse, the frontier node nearest to everything
 ahead is often pressed against an obstacle, where point pursuit fails (the growth kernel then
@@ -52,6 +53,13 @@ the grid finds at all; otherwise, as on the built-in lots (routes of 2-3 car len
 is exactly the paper's, sample for sample. The grid lives in the box's frame, like the box, so a
 moved copy gets the same guide up to rounding (an obstacle edge exactly on a cell line may mark
 either side).
+
+Why it is off by default: the stuck frontier it worked round is now removed at its cause by the
+next-nearest retry of :mod:`parkplan.rrt` (sixth session), and with the tracking join (seventh)
+the guide costs more steps than it saves at every distance of the growth benchmark (40 seeds,
+median steps with / without: 1528 / 840 at 20 m, 2115 / 1685 at 30 m, 1808 / 1484 at 100 m;
+docs/PERFORMANCE.md, Growth), while TPCAP plans every case as often without it (docs/TPCAP.md).
+Without it sampling is the paper's, sample for sample, on every problem.
 """
 
 from __future__ import annotations
@@ -76,8 +84,8 @@ class RegionSettings:
     """Size of the derived sampling region and the route guide (module docstring); lengths in car
     lengths, ``guide_cell`` in metres.
 
-    ``route_guide=False`` samples the whole region always (the paper's random choice). The
-    guide's defaults (half the free-space steps from a window one car length either side of the
+    ``route_guide=False`` (the default) samples the whole region always (the paper's random
+    choice); ``True`` turns the guide on for long routes. The guide's defaults (half the free-space steps from a window one car length either side of the
     frontier, headings within 90 deg of the route, 0.5 m cells (larger beyond
     ``guide_max_cells`` cells), routes over five car lengths) were chosen on the growth benchmark
     and checked on TPCAP cases 10, 11, 19 and 20 (docs/PERFORMANCE.md).
@@ -90,7 +98,7 @@ class RegionSettings:
     reach_only: bool = True
     reach_clearance: float = 0.9
     reach_redraws: int = 60
-    route_guide: bool = True
+    route_guide: bool = False
     guide_share: float = 0.5
     guide_ahead_lengths: float = 1.0
     guide_behind_lengths: float = 1.0
