@@ -67,6 +67,19 @@ def mover(ax: float, ay: float, ayaw: float, tx: float, ty: float, tyaw: float):
     return compose(ax, ay, ayaw, ix, iy, iyaw)
 
 
+@njit(cache=True, inline="always")
+def in_frame(x: float, y: float, yaw: float, tx: float, ty: float, tyaw: float):
+    """The target pose (tx, ty, tyaw) in the frame of pose (x, y, yaw), heading wrapped.
+
+    (Inlined: point pursuit's candidate search calls it once per motion, in hot loops.)
+    """
+    c = math.cos(yaw)
+    sn = math.sin(yaw)
+    dx = tx - x
+    dy = ty - y
+    return c * dx + sn * dy, -sn * dx + c * dy, angle_diff(tyaw, yaw)
+
+
 @njit(cache=True)
 def in_frames(frames: np.ndarray, targets: np.ndarray) -> np.ndarray:
     """Each ``targets[i]`` in the frame of ``frames[i]``: frames[i]^-1 * targets[i], (N, 3)."""

@@ -21,7 +21,7 @@ import numpy as np
 from numba import njit
 
 from parkplan.collision import CollisionModel, motion_free
-from parkplan.poses import angle_diff, compose, pose_distance, wrap
+from parkplan.poses import angle_diff, compose, in_frame, pose_distance, wrap
 from parkplan.vehicle import Vehicle, arc_step
 
 
@@ -97,14 +97,8 @@ def best_candidate(
     best_d = np.inf
     best_k = -1
     best_dir = 1
-    c = math.cos(yaw)
-    sn = math.sin(yaw)
     # The target in the start frame: candidate ends are then table lookups.
-    dx = tx - x
-    dy = ty - y
-    qx = c * dx + sn * dy
-    qy = -sn * dx + c * dy
-    qyaw = angle_diff(tyaw, yaw)
+    qx, qy, qyaw = in_frame(x, y, yaw, tx, ty, tyaw)
     for direction in (1, -1):
         if direction == -1 and not allow_reverse:
             break

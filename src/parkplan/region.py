@@ -85,10 +85,11 @@ class RegionSettings:
     lengths, ``guide_cell`` in metres.
 
     ``route_guide=False`` (the default) samples the whole region always (the paper's random
-    choice); ``True`` turns the guide on for long routes. The guide's defaults (half the free-space steps from a window one car length either side of the
-    frontier, headings within 90 deg of the route, 0.5 m cells (larger beyond
-    ``guide_max_cells`` cells), routes over five car lengths) were chosen on the growth benchmark
-    and checked on TPCAP cases 10, 11, 19 and 20 (docs/PERFORMANCE.md).
+    choice); ``True`` turns the guide on for long routes. The guide's defaults (half the
+    free-space steps from a window one car length either side of the frontier, headings within
+    90 deg of the route, 0.5 m cells (larger beyond ``guide_max_cells`` cells), routes over five
+    car lengths) were chosen on the growth benchmark and checked on TPCAP cases 10, 11, 19 and 20
+    (docs/PERFORMANCE.md).
     """
 
     pad_lengths: float = 1.5

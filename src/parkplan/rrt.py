@@ -60,7 +60,7 @@ from numba import njit
 
 from parkplan.borrowed import borrowed
 from parkplan.collision import CollisionModel, motion_free, pose_free
-from parkplan.poses import angle_diff, compose, mover, pose_distance
+from parkplan.poses import angle_diff, compose, in_frame, mover, pose_distance
 from parkplan.pursuit import Motions, best_candidate, resolve, within
 from parkplan.vehicle import arc_step
 
@@ -163,13 +163,7 @@ def _best_in_direction(ends: np.ndarray, x: float, y: float, yaw: float, tx: flo
     the arc to the aimed pose the sideways offset counts. ``ends``: :func:`horizon_ends` (a
     reverse arc ends at (-x, y, -yaw) of the forward one).
     """
-    c = math.cos(yaw)
-    sn = math.sin(yaw)
-    dx = tx - x
-    dy = ty - y
-    qx = c * dx + sn * dy
-    qy = -sn * dx + c * dy
-    qyaw = angle_diff(tyaw, yaw)
+    qx, qy, qyaw = in_frame(x, y, yaw, tx, ty, tyaw)
     best_d = np.inf
     best_k = 0
     for k in range(ends.shape[1]):
