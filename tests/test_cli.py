@@ -50,3 +50,15 @@ def test_slot_option_overrides_classifier_and_file(tmp_path, files, which: str) 
 def test_bad_slot_is_a_usage_error(files) -> None:
     result = CliRunner().invoke(main, ["plan", str(files["without"]), "--slot", "diagonal"])
     assert result.exit_code == 2 and "--slot" in result.stderr
+
+
+def test_plan_says_when_the_join_tracked_a_line(tmp_path) -> None:
+    """Perpendicular seed 0 (early stop) joins by tracking (rrt.track); seed 1 rigidly."""
+    from parkplan.lots import perpendicular_lot
+
+    lot = tmp_path / "perpendicular.json"
+    perpendicular_lot().save(lot)
+    tracked, text = _plan(tmp_path, lot, "--seed", "0")
+    rigid, plain = _plan(tmp_path, lot, "--seed", "1")
+    assert tracked["track_motions"] > 0 and f"ends with {tracked['track_motions']} motions tracked" in text
+    assert rigid["track_motions"] == 0 and "tracked" not in plain

@@ -246,6 +246,9 @@ def _summary(scenario: Scenario, result, check, load_s: float | None = None) -> 
         tail = "" if point else f" + {p.n_steps - rrt} target tree"
         click.echo(f"path       {p.length:.2f} m, {p.n_steps} steps ({rrt} RRT{tail}), {p.cusps_text}, "
                    f"max steering change {p.max_steer_change:.3f} rad")
+        if st.get("track_motions", 0) > 0:  # rrt.track: the RRT part ends with motions along a tree line
+            click.echo(f"join       the RRT part ends with {st['track_motions']} motions tracked along a "
+                       "target-tree line (rrt.track), then the line's rest")
     if "repair" in st:
         click.echo(f"repair     {_repair_text(st)}")
     if check is not None:
