@@ -61,4 +61,4 @@ def test_plan_says_when_the_join_tracked_a_line(tmp_path) -> None:
     tracked, text = _plan(tmp_path, lot, "--seed", "0")
     rigid, plain = _plan(tmp_path, lot, "--seed", "1")
     assert tracked["track_motions"] > 0 and f"ends with {tracked['track_motions']} motions tracked" in text
-    assert rigid["track_motions"] == 0 and "tracked" not in plain
+    assert rigid["track_motions"] == 0 and "\njoin " not in plain

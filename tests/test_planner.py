@@ -192,8 +192,10 @@ def test_next_nearest_retry_unsticks_a_long_route() -> None:
 
 def test_tracking_join_settings() -> None:
     nan = float("nan")
-    for bad in (dict(track_motions=-1), dict(track_lead=0), dict(track_basin_xy=-0.1, track_basin_yaw=0.1),
-                dict(track_basin_yaw=nan, track_basin_xy=0.1), dict(track_basin_xy=0.3)):  # fmt: skip
+    for bad in (dict(track_motions=-1), dict(track_motions=60.0), dict(track_motions=True),
+                dict(track_motions=10**6), dict(track_lead=0), dict(track_lead="8"),
+                dict(track_basin_xy=-0.1, track_basin_yaw=0.1), dict(track_basin_yaw=nan, track_basin_xy=0.1),
+                dict(track_basin_yaw=4.0, track_basin_xy=0.1), dict(track_basin_xy=0.3)):  # fmt: skip
         with pytest.raises(ValueError, match=next(iter(bad))):
             PlannerSettings(**bad)
     # Basic RRT never tracks: its "tree" is the goal pose alone, and the setting leaves it alone.

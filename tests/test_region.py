@@ -125,8 +125,8 @@ def test_settings_are_validated() -> None:
 
 def test_guide_makes_a_long_route_cheaper() -> None:
     # 100 m to the slot: half the steps over six seeds (per seed the RRT varies by a factor of 3).
-    # Without the next-nearest retry of rrt.py, which frees the stuck frontier itself (with it the
-    # guide no longer saves steps here: 14766 with, 12097 without, over these six seeds).
+    # Without the next-nearest retry of rrt.py, which frees the stuck frontier itself: with it the
+    # guide no longer saves steps (so it is off by default since the seventh session).
     sc = long_lot(100.0)
     steps = {}
     for on in (True, False):

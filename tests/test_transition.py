@@ -40,3 +40,20 @@ def test_pruned_search_matches_brute_force(lot) -> None:
             t_kappa = rng.choice([0.0, v.max_curvature, -v.max_curvature])
             args = (*sc.goal, t_kappa, kappa, direction * v.step, 40, 100, 20)
             assert shortest_transition(model, *args) == brute_transition(model, *args)
+
+
+@pytest.mark.parametrize("lot", [perpendicular_lot, parallel_lot, echelon_lot])
+def test_level_search_matches_brute_force_for_any_spacing(lot) -> None:
+    """The level rule (only whole spacings count) for spacings, lengths and starts the trees do not use."""
+    sc = lot()
+    v = sc.vehicle
+    model = CollisionChecker(sc.obstacles, v, sc.bounds).model
+    rng = np.random.default_rng(11)
+    for _ in range(40):
+        per = int(rng.choice([1, 3, 7, 20]))
+        max_arc = per * int(rng.integers(1, 8))
+        start = sc.goal + np.array([*rng.normal(0.0, 0.3, 2), rng.normal(0.0, 0.2)])
+        kappa = rng.uniform(-1.0, 1.0) * v.max_curvature
+        t_kappa = rng.choice([0.0, v.max_curvature, -v.max_curvature])
+        args = (*start, t_kappa, kappa, rng.choice([1, -1]) * v.step, int(rng.integers(0, 50)), max_arc, per)
+        assert shortest_transition(model, *args) == brute_transition(model, *args)

@@ -76,6 +76,9 @@ from parkplan.target_tree import TargetTree, TreeSettings, build_tree, handover,
 
 METHODS = ("model", "rrt")
 STOP_RULES = ("paper", "early")
+#: Bounds of the tracking join's settings (rrt.track): 0.1 m motions, so 1000 is 100 m of tracking.
+MAX_TRACK_MOTIONS = 1000
+MAX_TRACK_LEAD = 100
 
 
 @dataclass(frozen=True)
@@ -109,13 +112,14 @@ class PlannerSettings:
             raise ValueError(f"method: must be one of {', '.join(METHODS)}, got {self.method!r}")
         if self.stop not in STOP_RULES:
             raise ValueError(f"stop: must be one of {', '.join(STOP_RULES)}, got {self.stop!r}")
-        if int(self.track_motions) < 0:
-            raise ValueError(f"track_motions: must be non-negative (0: off), got {self.track_motions!r}")
-        if int(self.track_lead) < 1:
-            raise ValueError(f"track_lead: must be at least 1, got {self.track_lead!r}")
+        for name, low, high in (("track_motions", 0, MAX_TRACK_MOTIONS), ("track_lead", 1, MAX_TRACK_LEAD)):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or not low <= v <= high:
+                raise ValueError(f"{name}: must be an integer from {low} to {high}, got {v!r}")
         for name in ("track_basin_xy", "track_basin_yaw"):
-            if getattr(self, name) is not None and not getattr(self, name) >= 0:
-                raise ValueError(f"{name}: must be None or non-negative, got {getattr(self, name)!r}")
+            v = getattr(self, name)
+            if v is not None and not 0 <= v <= (math.pi if name == "track_basin_yaw" else math.inf):
+                raise ValueError(f"{name}: must be None or non-negative (yaw at most pi), got {v!r}")
         if (self.track_basin_xy is None) != (self.track_basin_yaw is None):
             raise ValueError("track_basin_xy, track_basin_yaw: give both or neither")
         for name in ("batch_steps", "max_steps", "sample_tries"):
@@ -368,7 +372,7 @@ def _search(planner: ParkingPlanner, rng, stats: dict) -> PlanResult:
     v = scenario.vehicle
     tree = Tree(scenario.start, min(s.batch_steps, s.max_steps) + 1)
     best = np.array([-1.0, -1.0, np.inf, -1.0, 0.0])
-    n_track = s.track_motions if s.method == "model" else 0  # tracking join (rrt.track), model method
+    n_track = int(s.track_motions) if s.method == "model" else 0  # tracking join (rrt.track), model method
     track_d = np.zeros(max(n_track, 1), dtype=np.int64)
     track_k = np.zeros(max(n_track, 1), dtype=np.int64)
     basin_xy = float(s.track_basin_xy or 0.0) if n_track > 0 else 0.0

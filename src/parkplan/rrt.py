@@ -18,7 +18,8 @@ nearest to everything ahead is often pressed against the parked row with its for
 blocked, so every target-biased step chose it and failed, and only a free-space sample near
 another node moved the tree on (``docs/PERFORMANCE.md``, growth); with one retry the lot with the
 start 100 m before the slot needs a median 2506 steps instead of 5970 (``benchmarks/growth.py``,
-40 seeds). In the built-in
+40 seeds, sixth session, with the route guide that was then on; without the guide 1872 instead of
+22142). In the built-in
 lots the model-based planner's nearest node is never stuck this way: its paths there are the same
 with or without (basic RRT's are not; the planner leaves it at 0 by default).
 
