@@ -50,10 +50,11 @@ def main() -> None:
     for name in args.scenarios.split(","):
         for track in (True, False):
             t = tail(name, args.seeds, track)
-            seeds = ", ".join(map(str, t["over"][:8])) + (", ..." if len(t["over"]) > 8 else "")
+            listed = ", ".join(map(str, t["over"][:8])) + (", ..." if len(t["over"]) > 8 else "")
+            seeds = f" ({listed})" if listed else ""
             steps = f"{t['median']:.0f} / {t['p95']:.0f} / {t['max']}"
             on = "on" if track else "off"
-            print(f"| {name} | {on} | {len(t['over'])} ({seeds}) | {steps} | {t['tracked']} | "
+            print(f"| {name} | {on} | {len(t['over'])}{seeds} | {steps} | {t['tracked']} | "
                   f"{t['verified']}/{args.seeds} |", flush=True)
 
 
