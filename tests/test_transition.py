@@ -28,11 +28,16 @@ def brute_transition(model, x, y, yaw, t_kappa, kappa, s, n_trans, max_arc, per)
     return int(np.argmax(runs >= need)), int(need)
 
 
-@pytest.mark.parametrize("lot", [perpendicular_lot, parallel_lot, echelon_lot])
-def test_pruned_search_matches_brute_force(lot) -> None:
-    sc = lot()
+@pytest.fixture(params=[perpendicular_lot, parallel_lot, echelon_lot], scope="module")
+def lot_model(request):
+    """A built-in lot and its collision model."""
+    sc = request.param()
+    return sc, CollisionChecker(sc.obstacles, sc.vehicle, sc.bounds).model
+
+
+def test_pruned_search_matches_brute_force(lot_model) -> None:
+    sc, model = lot_model
     v = sc.vehicle
-    model = CollisionChecker(sc.obstacles, v, sc.bounds).model
     rng = np.random.default_rng(7)
     for direction in (1, -1):
         for steer in np.radians(np.arange(-30, 31, 6)):
@@ -42,12 +47,10 @@ def test_pruned_search_matches_brute_force(lot) -> None:
             assert shortest_transition(model, *args) == brute_transition(model, *args)
 
 
-@pytest.mark.parametrize("lot", [perpendicular_lot, parallel_lot, echelon_lot])
-def test_level_search_matches_brute_force_for_any_spacing(lot) -> None:
+def test_level_search_matches_brute_force_for_any_spacing(lot_model) -> None:
     """The level rule (only whole spacings count) for spacings, lengths and starts the trees do not use."""
-    sc = lot()
+    sc, model = lot_model
     v = sc.vehicle
-    model = CollisionChecker(sc.obstacles, v, sc.bounds).model
     rng = np.random.default_rng(11)
     for _ in range(40):
         per = int(rng.choice([1, 3, 7, 20]))

@@ -131,16 +131,30 @@ def tail_free(
     start: int,
     stop: int,
 ) -> bool:
-    """Is the line remainder poses[start:stop], moved rigidly so its node T lands on A, free?
+    """Is the line remainder poses[start:stop], moved rigidly so its node T lands on A, free?"""
+    return tail_hit(model, step, ax, ay, ayaw, tx, ty, tyaw, line_poses, line_dirs, line_kappas, start, stop,
+                    -1) < 0  # fmt: skip
 
-    Checked from the last motion back: a moved line collides, if anywhere, mostly at its end in the slot.
+
+@njit(cache=True)
+def tail_hit(model, step, ax, ay, ayaw, tx, ty, tyaw, poses, dirs, kappas, start, stop, pinch) -> int:
+    """The index of a colliding motion of the moved remainder of :func:`tail_free` (-1: it is free).
+
+    Checked from the last motion back: a moved line collides, if anywhere, mostly at its end in the
+    slot; motion ``pinch`` (-1: none) first, where the tracking join's last try collided.
     """
     gx, gy, gyaw = mover(ax, ay, ayaw, tx, ty, tyaw)
+    if start <= pinch < stop - 1:
+        px, py, pyaw = compose(gx, gy, gyaw, poses[pinch, 0], poses[pinch, 1], poses[pinch, 2])
+        if not motion_free(model, px, py, pyaw, kappas[pinch], dirs[pinch] * step):
+            return pinch
     for i in range(stop - 2, start - 1, -1):
-        px, py, pyaw = compose(gx, gy, gyaw, line_poses[i, 0], line_poses[i, 1], line_poses[i, 2])
-        if not motion_free(model, px, py, pyaw, line_kappas[i], line_dirs[i] * step):
-            return False
-    return True
+        if i == pinch:
+            continue
+        px, py, pyaw = compose(gx, gy, gyaw, poses[i, 0], poses[i, 1], poses[i, 2])
+        if not motion_free(model, px, py, pyaw, kappas[i], dirs[i] * step):
+            return i
+    return -1
 
 
 @njit(cache=True)
@@ -177,23 +191,6 @@ def _best_in_direction(ends: np.ndarray, x: float, y: float, yaw: float, tx: flo
 
 
 @njit(cache=True)
-def _tail_hit(model, step, ax, ay, ayaw, tx, ty, tyaw, poses, dirs, kappas, start, stop, pinch) -> int:
-    """:func:`tail_free` as the index of a colliding motion (-1: free); motion ``pinch`` is tested first."""
-    gx, gy, gyaw = mover(ax, ay, ayaw, tx, ty, tyaw)
-    if start <= pinch < stop - 1:
-        px, py, pyaw = compose(gx, gy, gyaw, poses[pinch, 0], poses[pinch, 1], poses[pinch, 2])
-        if not motion_free(model, px, py, pyaw, kappas[pinch], dirs[pinch] * step):
-            return pinch
-    for i in range(stop - 2, start - 1, -1):
-        if i == pinch:
-            continue
-        px, py, pyaw = compose(gx, gy, gyaw, poses[i, 0], poses[i, 1], poses[i, 2])
-        if not motion_free(model, px, py, pyaw, kappas[i], dirs[i] * step):
-            return i
-    return -1
-
-
-@njit(cache=True)
 def track(
     model: CollisionModel,
     mo: Motions,
@@ -216,7 +213,7 @@ def track(
     """Tracking join (ours): drive from A along a target line until a rigid rest from there fits.
 
     Used where A is close to line pose ``first`` but the line's rest, moved rigidly onto A,
-    collides (or A lies just outside the tolerance). Each motion is point pursuit in the line's
+    collides (or, with a basin, where A is only near that pose). Each motion is point pursuit in the line's
     direction towards the line pose ``lead`` (``len(ends) - 1``) motions ahead of the line pose
     closest to the car (searched forward only), its steering judged by the end of that steering's
     arc to the aimed pose (:func:`_best_in_direction`); the motion must be collision-free
@@ -271,7 +268,7 @@ def track(
                     be = e
                     bi = i
         if bi >= 0:
-            hit = _tail_hit(model, mo.step, x, y, yaw, poses[bi, 0], poses[bi, 1], poses[bi, 2], poses, dirs,
+            hit = tail_hit(model, mo.step, x, y, yaw, poses[bi, 0], poses[bi, 1], poses[bi, 2], poses, dirs,
                             kappas, bi, n_line, pinch)  # fmt: skip
             if hit < 0:
                 return m + 1, bi
