@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from parkplan.collision import CollisionChecker
+from parkplan.collision import CollisionChecker, motion_free, motion_samples, quick_reach
 from parkplan.frames import mirror
 from parkplan.lots import echelon_lot, parallel_lot, perpendicular_lot
 from parkplan.planner import ParkingPlanner, PlannerSettings
@@ -298,6 +298,38 @@ def test_run_free_agrees_with_free_run() -> None:
         assert _run_free(model, x, y, yaw, kappa, s, np.empty((n, 3))) == want
         outcomes.add(want)
     assert outcomes == {True, False}
+
+
+def _run_one_by_one(model, x, y, yaw, kappa, s, n) -> int:
+    for i in range(n):
+        if not motion_free(model, x, y, yaw, kappa, s):
+            return i
+        x, y, yaw = arc_step(x, y, yaw, kappa, s)
+    return n
+
+
+@pytest.mark.parametrize("lot", list(LOTS))
+def test_free_run_counts_what_testing_each_motion_counts(lot: str) -> None:
+    """free_run passes over motions the clearance field proves free together; the count is the
+    motion-by-motion one, in the open (long blocks), near obstacles and into them."""
+    sc = LOTS[lot]()
+    model = CollisionChecker(sc.obstacles, sc.vehicle, sc.bounds).model
+    rng = np.random.default_rng(5)
+    (x0, x1, y0, y1), counts = sc.bounds, []
+    for _ in range(300):
+        x, y, yaw = rng.uniform(x0, x1), rng.uniform(y0, y1), rng.uniform(-math.pi, math.pi)
+        kappa = rng.uniform(-1.0, 1.0) * sc.vehicle.max_curvature
+        s = float(rng.choice([-1.0, 1.0])) * sc.vehicle.step
+        n = int(rng.integers(1, 200))
+        got = free_run(model, x, y, yaw, kappa, s, n)
+        assert got == _run_one_by_one(model, x, y, yaw, kappa, s, n)
+        counts.append((got, n))
+        travel, _, grow = motion_samples(model, kappa, s)
+        reach = quick_reach(model, x, y, yaw, grow)
+        if reach > travel:  # what the field proves free is free
+            assert _run_one_by_one(model, x, y, yaw, kappa, s, int(reach / travel)) == int(reach / travel)
+    assert any(got == n > 20 for got, n in counts) and any(0 < got < n for got, n in counts)
+    assert any(got == 0 for got, _ in counts)
 
 
 @pytest.mark.parametrize(

@@ -773,11 +773,61 @@ def motion_free(
     travel, n, grow = motion_samples(model, kappa, s)
     if _sweep_quick_free(model, x, y, yaw, grow, travel):
         return True
+    return motion_exact(model, x, y, yaw, kappa, s, start_free, n, grow)
+
+
+@njit(cache=True)
+def motion_exact(
+    model: CollisionModel, x: float, y: float, yaw: float, kappa: float, s: float, start_free: bool, n: int,
+    grow: float,
+) -> bool:
+    """:func:`motion_free` without its quick accept (``n`` and ``grow`` from :func:`motion_samples`)."""
     # The end is likeliest to collide: test it first, then the start and the samples between.
     ex, ey, eyaw = arc_step(x, y, yaw, kappa, s)
     if rect_collides(model, ex, ey, eyaw, grow) or (not start_free and rect_collides(model, x, y, yaw, grow)):
         return False
     return _between_free(model, x, y, yaw, kappa, s / n, n, grow)
+
+
+@njit(cache=True)
+def quick_reach(model: CollisionModel, x: float, y: float, yaw: float, grow: float) -> float:
+    """How far the clearance field proves the body free to travel from this pose [m].
+
+    Any sweep in which no body point travels ``t`` < this or farther passes
+    :func:`_sweep_quick_free` (with ``grow``): the least, over the discs, of clearance less radius,
+    and over the bounds, of the room beyond the rectangle's bounding box. 0 where nothing is proven.
+    """
+    clear = model.clear
+    if clear.shape[0] == 0:
+        return 0.0
+    rear = model.body[0] + grow
+    front = model.body[1] + grow
+    b = model.body[2] + grow
+    c = math.cos(yaw)
+    s = math.sin(yaw)
+    a = 0.5 * (front + rear)
+    off = 0.5 * (front - rear)
+    cx = x + c * off
+    cy = y + s * off
+    ex = abs(c) * a + abs(s) * b
+    ey = abs(s) * a + abs(c) * b
+    bd = model.bounds
+    reach = min(cx - ex - bd[0], bd[1] - cx - ex, cy - ey - bd[2], bd[3] - cy - ey)
+    piece = (front + rear) / N_DISCS
+    r = math.sqrt((0.5 * piece) ** 2 + b * b)
+    g = model.clear_grid
+    x0, y0, h, gc, gs = g[0], g[1], g[2], g[3], g[4]
+    u, v = gc * x + gs * y, gc * y - gs * x
+    cu, su = gc * c + gs * s, gc * s - gs * c
+    ny, nx = clear.shape
+    for k in range(N_DISCS):
+        t = -rear + (k + 0.5) * piece
+        i = int(math.floor((u + cu * t - x0) / h))
+        j = int(math.floor((v + su * t - y0) / h))
+        if i < 0 or i >= nx or j < 0 or j >= ny:
+            return 0.0
+        reach = min(reach, clear[j, i] - r)
+    return max(reach, 0.0)
 
 
 @njit(cache=True)

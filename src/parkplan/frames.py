@@ -128,11 +128,10 @@ def _moved(scenario: Scenario, move_points, move_poses, keeps_axes: bool) -> Sce
     meta = fields.pop("meta")
     if "slot_polygon" in meta:
         meta["slot_polygon"] = move_points(np.asarray(meta["slot_polygon"], dtype=float)).tolist()
-    return dataclasses.replace(
-        scenario,
+    return scenario._rigid_image(
+        _move_all(move_points, obstacles),
         start=move_poses(scenario.start)[0],
         goal=move_poses(scenario.goal)[0],
-        obstacles=_move_all(move_points, obstacles),
         meta=meta,
         **fields,
     )

@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import json
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -80,6 +80,17 @@ class Scenario:
             raise ScenarioError(f"slot: must be one of {', '.join(SLOT_KINDS)}, got {self.slot!r}")
         if self.bounds is not None:
             object.__setattr__(self, "bounds", _bounds(self.bounds))
+
+    def _rigid_image(self, obstacles: tuple[np.ndarray, ...], **changes: Any) -> Scenario:
+        """A copy with ``changes`` (checked as usual) and ``obstacles`` taken as given, unchecked.
+
+        For :mod:`parkplan.frames` only: the obstacles are this scenario's checked polygons under a
+        rigid map (which keeps them simple, with area and distinct vertices) and wall rectangles;
+        checking them again was most of the cost of moving a scenario.
+        """
+        out = replace(self, obstacles=(), **changes)
+        object.__setattr__(out, "obstacles", tuple(obstacles))
+        return out
 
     def parked_poses(self) -> np.ndarray:
         """Every pose that counts as parked (k, 3): the goal, and its flip if ``either_facing``."""

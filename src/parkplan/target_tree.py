@@ -97,10 +97,12 @@ from parkplan.borrowed import borrowed
 from parkplan.collision import (
     CollisionChecker,
     CollisionModel,
+    motion_exact,
     motion_free,
     motion_free_from,
     motion_samples,
     pose_free,
+    quick_reach,
 )
 from parkplan.poses import in_frames
 from parkplan.replay import replay
@@ -328,10 +330,22 @@ def free_run(
 ) -> int:
     """How many consecutive motions (kappa, s) from this pose are collision-free (at most n_max)."""
     model = borrowed(model)  # read-only: no reference counting below (borrowed.py)
-    for i in range(n_max):
-        if not motion_free(model, x, y, yaw, kappa, s, i > 0):  # its start was the last one's end
-            return i
-        x, y, yaw = arc_step(x, y, yaw, kappa, s)
+    travel, n, grow = motion_samples(model, kappa, s)
+    i = 0
+    while i < n_max:
+        # Motions whose whole sweep the field proves free are passed over together: the same
+        # answer as testing each (their quick accepts pass too), one look-up for many in the open.
+        reach = quick_reach(model, x, y, yaw, grow)
+        k = min(n_max - i, int(reach / travel)) if travel > 0.0 else 0
+        while k > 0 and k * travel >= reach:
+            k -= 1
+        if k == 0:
+            if not motion_exact(model, x, y, yaw, kappa, s, i > 0, n, grow):  # start: the last one's end
+                return i
+            k = 1
+        for _ in range(k):
+            x, y, yaw = arc_step(x, y, yaw, kappa, s)
+        i += k
     return n_max
 
 
@@ -347,17 +361,20 @@ def _motion_free_at(model, x, y, yaw, kappa, s, k: int) -> bool:
 
 
 @njit(cache=True)
-def _run_at_least(model, x, y, yaw, kappa, s, need: int, hint: int) -> int:
-    """free_run up to ``need`` motions, 0 at once if motion ``hint`` or ``need - 1`` collides.
+def _run_at_least(model, x, y, yaw, kappa, s, need: int, hint: int) -> tuple[int, int]:
+    """free_run up to ``need`` motions, 0 at once if motion ``hint`` or ``need - 1`` collides; with
+    the motion found colliding (``need`` if none).
 
-    Those two are checked first because they usually collide: ``hint`` is where the longest run so
-    far ended (the neighbouring transitions' runs end at the same obstacle), ``need - 1`` the last.
+    Those two are checked first because they usually collide: ``hint`` is the motion that last
+    stopped a run (the neighbouring transitions' runs end at the same obstacle), ``need - 1`` the
+    last one asked for.
     """
-    if hint < need - 1 and not _motion_free_at(model, x, y, yaw, kappa, s, hint):
-        return 0
+    if 0 <= hint < need - 1 and not _motion_free_at(model, x, y, yaw, kappa, s, hint):
+        return 0, hint
     if not _motion_free_at(model, x, y, yaw, kappa, s, need - 1):
-        return 0
-    return free_run(model, x, y, yaw, kappa, s, need)
+        return 0, need - 1
+    run = free_run(model, x, y, yaw, kappa, s, need)
+    return run, run
 
 
 @njit(cache=True)
@@ -391,18 +408,21 @@ def shortest_transition(
     """
     model = borrowed(model)  # read-only: no reference counting below (borrowed.py)
     level, longest, found = 0, 0, -1
+    hint = -1  # the motion that stopped the last run measured, or that collided in the last pre-check
     px, py, pyaw = x, y, yaw
     for m in range(n_trans + 1):
         need = min(level + per, max_arc)
-        run = _run_at_least(model, px, py, pyaw, kappa, s, need, longest)
-        if run == need:  # motions 0..need-1 are free: count on from there
+        run, stop = _run_at_least(model, px, py, pyaw, kappa, s, need, hint)
+        if run < need:
+            hint = stop
+        else:  # motions 0..need-1 are free: count on from there
             qx, qy, qyaw = px, py, pyaw
             for _ in range(run):
                 qx, qy, qyaw = arc_step(qx, qy, qyaw, kappa, s)
             longest = run + free_run(model, qx, qy, qyaw, kappa, s, max_arc - run)
             if longest == max_arc:
                 return m, longest
-            level, found = (longest // per) * per, m
+            level, found, hint = (longest // per) * per, m, longest
         px, py, pyaw = arc_step(px, py, pyaw, t_kappa, s)
     if level < per:
         return -1, 0
