@@ -14,6 +14,7 @@ from parkplan.collision import (
     motion_free,
     motion_free_from,
     motion_samples,
+    pose_free,
     rect_collides,
 )
 from parkplan.vehicle import Vehicle, arc_step
@@ -207,6 +208,31 @@ def test_broad_phase_agrees_with_brute_force(seed: int, extent: float) -> None:
     expected[hits] = False
     assert 0 < expected.sum() < len(poses)
     np.testing.assert_array_equal(checker.pose_free(poses), expected)
+
+
+def test_cell_size_changes_no_answer() -> None:
+    """The automatic broad-phase cell (large for a few big obstacles, 1 m for many small ones)
+    gives the answers of any fixed cell, for poses and motions."""
+    from parkplan.lots import echelon_lot
+
+    rng = np.random.default_rng(11)
+    sc = echelon_lot()
+    xs = np.linspace(-15.0, 15.0, 800)
+    posts = [np.array([[x, 4.0], [x + 0.02, 4.0], [x + 0.02, 4.02], [x, 4.02]]) for x in xs]
+    for obstacles in (list(sc.obstacles), list(sc.obstacles) + posts):
+        models = {c: build_model(obstacles, sc.vehicle, sc.bounds, cell_size=c) for c in (0.0, 0.5, 1.0, 4.0)}
+        poses = _random_poses(rng, 3000, np.array([-16.0, -5.0]), np.array([16.0, 5.0]))
+        kappas = rng.uniform(-0.2, 0.2, len(poses))
+        def answers(model, poses=poses, kappas=kappas):
+            return [(pose_free(model, *p), motion_free(model, *p, k, 0.1))
+                    for p, k in zip(poses, kappas, strict=True)]  # fmt: skip
+
+        want = answers(models[1.0])
+        assert 0 < sum(w[0] for w in want) < len(want)
+        for c, model in models.items():
+            assert answers(model) == want, c
+    few, many = (build_model(o, sc.vehicle).grid[2] for o in (sc.obstacles, list(sc.obstacles) + posts))
+    assert few > 2.0 and many == 1.0
 
 
 # --- motions --------------------------------------------------------------------------------------

@@ -8,7 +8,8 @@ Touching counts as a collision.
 
 Broad phase. A uniform grid over the obstacles lists, per cell, the edges and polygons whose
 bounding boxes overlap it, so a query only looks at the few edges near the car; a lot with a
-thousand obstacles costs about what one with ten does.
+thousand obstacles costs about what one with ten does. The cell edge follows the edge density
+(1-4 m).
 
 Quick accept. A distance field (a grid of lower bounds on the distance from any point of a cell
 to the nearest obstacle) lets most queries away from obstacles finish with five look-ups: the
@@ -43,6 +44,8 @@ from parkplan.vehicle import Vehicle, arc_step
 
 #: Upper bound on broad-phase grid cells; beyond it the cells are made larger.
 MAX_GRID_CELLS = 1 << 18
+#: Least and greatest automatic broad-phase cell edge [m].
+AUTO_CELL = (1.0, 4.0)
 #: Where the body can be: (xmin, xmax, ymin, ymax), or the corners (4, 2) of a rectangle at any angle.
 FieldBox = tuple[float, float, float, float] | Sequence[Sequence[float]] | np.ndarray
 
@@ -82,6 +85,11 @@ def _broad_phase(verts: np.ndarray, poly_start: np.ndarray, cell_size: float):
             edges[k, 2], edges[k, 3] = verts[n, 0], verts[n, 1]
         poly_bbox[p, 0], poly_bbox[p, 1] = verts[a:b, 0].min(), verts[a:b, 1].min()
         poly_bbox[p, 2], poly_bbox[p, 3] = verts[a:b, 0].max(), verts[a:b, 1].max()
+    if cell_size <= 0.0:  # automatic: about one edge per cell of the obstacles' box, within limits
+        area = 1.0
+        if m > 0:
+            area = max((verts[:, 0].max() - verts[:, 0].min()) * (verts[:, 1].max() - verts[:, 1].min()), 1.0)
+        cell_size = min(max(math.sqrt(area / max(edges.shape[0], 1)), AUTO_CELL[0]), AUTO_CELL[1])
     if m > 0:
         lo_x, lo_y = verts[:, 0].min() - cell_size, verts[:, 1].min() - cell_size
         hi_x, hi_y = verts[:, 0].max() + cell_size, verts[:, 1].max() + cell_size
@@ -169,7 +177,7 @@ def build_model(
     bounds: tuple[float, float, float, float] | None = None,
     margin: float = 0.0,
     resolution: float = 0.05,
-    cell_size: float = 1.0,
+    cell_size: float = 0.0,
     clearance: bool = True,
     field_box: FieldBox | None = None,
 ) -> CollisionModel:
@@ -188,7 +196,10 @@ def build_model(
     resolution : float
         Largest travel of any body point between two samples of a motion [m].
     cell_size : float
-        Broad-phase cell edge [m]; enlarged if the grid would exceed ``MAX_GRID_CELLS``.
+        Broad-phase cell edge [m]; 0 (the default) chooses it: about one edge per cell over the
+        obstacles' bounding box, within ``AUTO_CELL`` (a few large obstacles: few cells to visit
+        per query; many small ones: few edges per cell). Enlarged if the grid would exceed
+        ``MAX_GRID_CELLS``. Only speed depends on it, never an answer.
     clearance : bool
         Build the clearance field of the quick accept test (a few ms; worth it for a search, not
         for a one-off check of a few poses). Without it every query takes the exact test.
