@@ -22,6 +22,7 @@ from parkplan.target_tree import (
     _steer_range,
     build_tree,
     free_run,
+    handover,
     point_tree,
 )
 from parkplan.vehicle import arc_step
@@ -369,3 +370,11 @@ def test_handover_keeps_what_the_exact_test_keeps(lot: str) -> None:
         near = _may_meet(packed.conn_poses[mine], goal, v, gap)
         assert np.all(free | near)  # every pose that touches the grown footprint is tested exactly
         assert 0 < near.sum() < len(near)  # and the pre-test does skip some
+        assert 0 < free.sum() < len(free)
+    kept = handover(packed, v, gap)  # keeps exactly the poses the checker calls clear
+    clear = np.ones(len(packed.conn_poses), dtype=bool)
+    for goal in {tuple(g) for g in packed.conn_goal}:
+        mine = np.all(packed.conn_goal == goal, axis=1)
+        exact = CollisionChecker([v.footprint(np.array(goal), margin=gap)], v, clearance=False)
+        clear[mine] = exact.pose_free(packed.conn_poses[mine])
+    np.testing.assert_array_equal(kept.conn_poses, packed.conn_poses[clear])

@@ -73,7 +73,7 @@ import shapely
 from numba import njit
 
 from parkplan.collision import squared_distance_transform
-from parkplan.frames import points_from, poses_from, poses_to
+from parkplan.frames import points_from, poses_to
 from parkplan.poses import wrap
 from parkplan.scenario import Scenario, ScenarioError
 from parkplan.vehicle import Vehicle
@@ -250,11 +250,21 @@ class SamplingRegion:
 
     def holds(self, vehicle: Vehicle, pose: np.ndarray) -> bool:
         """Does the body at ``pose`` (planning frame) lie inside the box (touching allowed)?"""
-        if self.origin is not None:
-            pose = poses_from(self.origin, pose)[0]
-        corners = vehicle.footprint(pose)
-        tol = 1e-9 + 8.0 * float(np.spacing(np.abs(corners).max()))  # rounding of far coordinates
-        return bool(np.all(corners >= self.lo - tol) and np.all(corners <= self.hi + tol))
+        x, y, yaw = (float(v) for v in pose)
+        if self.origin is not None:  # into the box's frame (poses_from, for one pose)
+            fx, fy, fyaw = (float(v) for v in self.origin)
+            fc, fs = math.cos(fyaw), math.sin(fyaw)
+            x, y, yaw = fx + (fc * x - fs * y), fy + (fs * x + fc * y), yaw + fyaw
+        c, s = math.cos(yaw), math.sin(yaw)
+        front, rear = vehicle.length - vehicle.rear_overhang, -vehicle.rear_overhang
+        half = 0.5 * vehicle.width
+        corners = ((rear, -half), (front, -half), (front, half), (rear, half))
+        xs = [x + c * u - s * v for u, v in corners]
+        ys = [y + s * u + c * v for u, v in corners]
+        tol = 1e-9 + 8.0 * math.ulp(max(abs(a) for a in xs + ys))  # rounding of far coordinates
+        lo, hi = self.lo, self.hi
+        return bool(min(xs) >= lo[0] - tol and min(ys) >= lo[1] - tol
+                    and max(xs) <= hi[0] + tol and max(ys) <= hi[1] + tol)  # fmt: skip
 
     @property
     def area(self) -> float:

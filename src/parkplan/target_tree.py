@@ -95,12 +95,13 @@ from numba import njit
 
 from parkplan.borrowed import borrowed
 from parkplan.collision import (
-    CollisionChecker,
     CollisionModel,
+    _segment_hits_box,
     motion_exact,
     motion_free,
     motion_free_from,
     motion_samples,
+    point_in_polygon,
     pose_free,
     quick_reach,
 )
@@ -306,9 +307,45 @@ def handover(packed: PackedTree, vehicle: Vehicle, gap: float) -> PackedTree:
     for goal in {tuple(end) for end in ends}:  # each parked pose (facing) once
         mine = np.all(packed.conn_goal == goal, axis=1) & _may_meet(packed.conn_poses, goal, vehicle, gap)
         if mine.any():
-            grown = [vehicle.footprint(np.array(goal), margin=gap)]
-            keep[mine] = CollisionChecker(grown, vehicle, clearance=False).pose_free(packed.conn_poses[mine])
+            grown = vehicle.footprint(np.array(goal), margin=gap)
+            keep[mine] = _clear_of(packed.conn_poses, np.flatnonzero(mine), grown, vehicle.rear_overhang,
+                                   vehicle.length - vehicle.rear_overhang, 0.5 * vehicle.width)  # fmt: skip
     return packed.restricted(keep) if keep.any() and keep[packed.order].any() else packed
+
+
+@njit(cache=True)
+def _clear_of(poses: np.ndarray, which: np.ndarray, poly: np.ndarray, rear: float, front: float, b: float):
+    """Is the body (rear, front extents, half width ``b``) at each ``poses[which]`` clear of the
+    convex polygon ``poly``? The collision checker's exact test (rect_collides with no bounds, no
+    margin, no field), with the same arithmetic, for one small obstacle and many poses."""
+    out = np.empty(which.shape[0], dtype=np.bool_)
+    a = 0.5 * (front + rear)
+    off = 0.5 * (front - rear)
+    n = poly.shape[0]
+    lo_x, hi_x = poly[:, 0].min(), poly[:, 0].max()
+    lo_y, hi_y = poly[:, 1].min(), poly[:, 1].max()
+    for m in range(which.shape[0]):
+        x, y, yaw = poses[which[m], 0], poses[which[m], 1], poses[which[m], 2]
+        c = math.cos(yaw)
+        s = math.sin(yaw)
+        cx = x + c * off
+        cy = y + s * off
+        ex = abs(c) * a + abs(s) * b
+        ey = abs(s) * a + abs(c) * b
+        hit = False
+        for e in range(n):
+            x0, y0, x1, y1 = poly[e, 0], poly[e, 1], poly[(e + 1) % n, 0], poly[(e + 1) % n, 1]
+            if (min(x0, x1) > cx + ex or min(y0, y1) > cy + ey
+                    or max(x0, x1) < cx - ex or max(y0, y1) < cy - ey):  # fmt: skip
+                continue
+            ux, uy, vx, vy = x0 - cx, y0 - cy, x1 - cx, y1 - cy
+            if _segment_hits_box(c * ux + s * uy, -s * ux + c * uy, c * vx + s * vy, -s * vx + c * vy, a, b):
+                hit = True
+                break
+        if not hit and lo_x <= cx <= hi_x and lo_y <= cy <= hi_y:
+            hit = point_in_polygon(poly, 0, n, cx, cy)
+        out[m] = not hit
+    return out
 
 
 def _may_meet(poses: np.ndarray, goal, vehicle: Vehicle, gap: float) -> np.ndarray:
@@ -429,12 +466,23 @@ def shortest_transition(
     return found, level
 
 
-def _drive(start: np.ndarray, segments: list[tuple[float, int, int]], step: float):
-    """Drive-out poses and motions for segments (kappa, direction, motions)."""
-    counts = np.array([n for _, _, n in segments], dtype=np.int64)  # a search's head has many short runs
-    kappas = np.repeat(np.array([float(k) for k, _, _ in segments]), counts)
-    dirs = np.repeat(np.array([d for _, d, _ in segments], dtype=np.int64), counts)
-    return replay(np.asarray(start, dtype=float), dirs, kappas, step), dirs, kappas
+@njit(cache=True)
+def _way_in(start: np.ndarray, segments: np.ndarray, step: float):
+    """A drive-out from ``start`` (rows of ``segments``: kappa, direction, motions) reversed into
+    a way in: its poses backwards, its motions backwards with the directions negated."""
+    n = 0
+    for k in range(segments.shape[0]):
+        n += int(segments[k, 2])
+    dirs = np.empty(n, dtype=np.int64)
+    kappas = np.empty(n)
+    i = 0
+    for k in range(segments.shape[0]):
+        for _ in range(int(segments[k, 2])):
+            dirs[i] = int(segments[k, 1])
+            kappas[i] = segments[k, 0]
+            i += 1
+    poses = replay(start, dirs, kappas, step)
+    return poses[::-1].copy(), -dirs[::-1], kappas[::-1].copy()
 
 
 def _line_from_drive_out(
@@ -451,14 +499,13 @@ def _line_from_drive_out(
     complete: bool,
 ) -> Line:
     """Reverse a drive-out (``head`` segments, then the fixed-angle arc) into a way in."""
-    out_poses, out_dirs, out_kappas = _drive(start, [*head, (kappa, direction, arc_steps)], step)
-    n = len(out_poses) - 1
-    node_out = n - arc_steps + spacing * np.arange(n_nodes, 0, -1)  # outermost first
+    segments = np.array([*head, (kappa, direction, arc_steps)], dtype=float).reshape(-1, 3)
+    poses, dirs, kappas = _way_in(np.asarray(start, dtype=float), segments, step)
     return Line(
-        poses=out_poses[::-1].copy(),
-        directions=-out_dirs[::-1].copy(),
-        kappas=out_kappas[::-1].copy(),
-        node_index=(n - node_out).astype(np.int64),
+        poses=poses,
+        directions=dirs,
+        kappas=kappas,
+        node_index=arc_steps - spacing * np.arange(n_nodes, 0, -1, dtype=np.int64),  # outermost first
         steer=steer,
         straight_steps=straight_steps,
         complete=complete,
