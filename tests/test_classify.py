@@ -152,3 +152,20 @@ def test_band_gaps_equal_cutting_every_obstacle(seed: int) -> None:
         found = [max(0.0, sign * p.bounds[k] + off) for p in pieces if not p.is_empty]
         want.append(min(found, default=math.inf))
     assert gaps(geometry, v) == tuple(want) and any(math.isfinite(g) for g in want)
+
+
+def test_cut_keeps_touching_parts_and_tells_convex_from_concave() -> None:
+    # The fast clip is used for convex obstacles only, and never drops a piece the overlay keeps.
+    from parkplan.classify import _Geometry
+
+    square = np.array([[0.0, 1.0], [1.0, 1.0], [1.0, 2.0], [0.0, 2.0]])
+    u_shape = np.array([[0, 0], [5, 0], [5, 5], [4, 5], [4, 1], [1, 1], [1, 5], [0, 5]], dtype=float)
+    collinear = np.array([[0.0, 0.0], [1.0, 0.0], [2.0, 0.0], [2.0, 1.0], [0.0, 1.0]])
+    geometry = _Geometry((square, u_shape, collinear))
+    assert geometry.convex.tolist() == [True, False, True]
+    for i, limits in ((0, (-1.0, 0.0, 2.0, 1.0)), (0, (1.0, 2.0, 3.0, 3.0)), (0, (0.5, 0.5, 3.0, 1.5)),
+                      (1, (-1.0, 2.0, 6.0, 3.0)), (2, (1.0, 0.5, 3.0, 3.0))):  # fmt: skip
+        box = shapely.box(*limits)
+        piece = geometry.cut(i, box, np.array(limits))
+        want = shapely.intersection(geometry.polys[i], box)
+        assert not piece.is_empty and np.allclose(piece.bounds, want.bounds, atol=1e-12)

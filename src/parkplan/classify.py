@@ -23,8 +23,9 @@ the same test as the collision checker's with translation in place of driving.
 The two slot patterns exclude each other (parallel needs a side that is not tight).
 
 **Echelon or perpendicular.** Both flanks of the slot end at its mouth. For each side, the obstacle
-material in a strip along the car's side, from the side line out to ``max(gap + 0.1 m, w / 2)``
-and reaching ``L`` beyond both ends of the car, is projected onto the car axis; the runs of it that
+material in a strip along the car's side (an obstacle that only touches the strip's edge adds
+none), from the side line out to ``max(gap + 0.1 m, w / 2)`` and reaching ``L`` beyond both ends
+of the car, is projected onto the car axis; the runs of it that
 overlap the car's own extent are the flank, and their end towards the exit is the flank end (the
 mouth corner). The strip is thin, so that a slanted end is measured near where it leaves the
 flank's face rather than further along its slant, but at least ``w / 2`` deep, so that a flank
@@ -124,11 +125,23 @@ class _Geometry:
         else:
             self.polys = np.empty(0, dtype=object)
         self.tree = shapely.STRtree(self.polys)
+        self.convex = _convex(self.verts, self.first, self.size)
+
+    def cut(self, i: int, box: shapely.Geometry, limits: np.ndarray) -> shapely.Geometry:
+        """Obstacle ``i`` cut by ``box`` (``limits``: xmin, ymin, xmax, ymax), touching parts
+        included. A convex obstacle that overlaps the box meets it in one convex piece with an
+        inside, which the fast rectangle clip gives (to rounding); others take the full overlay."""
+        if self.convex[i]:
+            piece = shapely.clip_by_rect(self.polys[i], *limits)
+            if not piece.is_empty:
+                return piece
+        return shapely.intersection(self.polys[i], box)
 
     def pieces(self, x0: float, x1: float, y0: float, y1: float) -> np.ndarray:
-        """The parts of the obstacles inside the box, as shapely geometries."""
-        box = shapely.box(x0, y0, x1, y1)
-        return shapely.intersection(self.polys[self.tree.query(box, predicate="intersects")], box)
+        """The parts of the obstacles that overlap the box, cut to it, as shapely geometries (empty
+        for an obstacle that only touches its edge)."""
+        near = self.polys[self.tree.query(shapely.box(x0, y0, x1, y1), predicate="intersects")]
+        return shapely.clip_by_rect(near, x0, y0, x1, y1)  # several times faster than intersection
 
 
 def gaps(geometry: _Geometry, vehicle: Vehicle) -> tuple[float, float, float, float]:
@@ -157,10 +170,30 @@ def gaps(geometry: _Geometry, vehicle: Vehicle) -> tuple[float, float, float, fl
         for low, i in sorted(lows[k]):
             if low >= best[k]:
                 break
-            piece = shapely.intersection(geometry.polys[i], boxes[k])
+            piece = geometry.cut(i, boxes[k], limits[k])
             if not piece.is_empty:
                 best[k] = min(best[k], max(0.0, gap_of[k](piece.bounds)))
     return tuple(best)  # type: ignore[return-value]
+
+
+@njit(cache=True)
+def _convex(verts, first, size) -> np.ndarray:
+    """Is each polygon ``verts[first : first + size]`` convex? (Simple polygons: every turn one way.)"""
+    out = np.ones(len(size), dtype=np.bool_)
+    for p in range(len(size)):
+        o, n = first[p], size[p]
+        sign = 0.0
+        for e in range(n):
+            ax, ay = verts[o + e, 0], verts[o + e, 1]
+            bx, by = verts[o + (e + 1) % n, 0], verts[o + (e + 1) % n, 1]
+            cx, cy = verts[o + (e + 2) % n, 0], verts[o + (e + 2) % n, 1]
+            turn = (bx - ax) * (cy - by) - (by - ay) * (cx - bx)
+            if turn != 0.0:
+                if sign != 0.0 and (turn > 0.0) != (sign > 0.0):
+                    out[p] = False
+                    break
+                sign = turn
+    return out
 
 
 @njit(cache=True)
