@@ -47,7 +47,7 @@ from parkplan.frames import poses_to
 from parkplan.jsonio import dumps
 from parkplan.lots import perpendicular_lot
 from parkplan.planner import ParkingPlanner, PlannerSettings, plan, warm_up
-from parkplan.region import RegionSettings
+from parkplan.region import SAMPLE_MAP, RegionSettings
 from parkplan.rrt import _build_grid, nearest
 
 
@@ -101,7 +101,7 @@ def nn_per_step(seed: int = 1, budget: int = 20_000, queries: int = 20_000) -> l
     for n in (500, 1000, 2000, 5000, 10_000, len(nodes)):
         if n > len(nodes):
             continue
-        head, nxt, grid = _build_grid(nodes, n, planner.packed.conn_poses, q[:, None])
+        head, nxt, grid = _build_grid(nodes, n, planner.packed.conn_poses, q[:, None], np.zeros(SAMPLE_MAP))
         _queries(nodes, n, head, nxt, grid, q)
         times = [_cpu(lambda: _queries(nodes, n, head, nxt, grid, q))[0] for _ in range(3)]  # noqa: B023
         rows.append((n, 1e6 * float(np.median(times)) / queries))

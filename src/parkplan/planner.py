@@ -387,12 +387,12 @@ def _search(planner: ParkingPlanner, rng, stats: dict) -> PlanResult:
         n = min(s.batch_steps, s.max_steps - steps)
         tree.reserve(n)
         u = rng.random(n)
-        samples = planner.region.draw(rng, (n, s.sample_tries), tree.nodes[: tree.count])
+        samples, smap = planner.region.draw_deferred(rng, (n, s.sample_tries), tree.nodes[: tree.count])
         tree.count, ptr, ran = grow(
             model, mo, tree.nodes, tree.parent, tree.direction, tree.k, tree.cost,
             tree.count, pk.conn_poses, pk.conn_rel, pk.conn_goal, pk.order, ptr,
             s.goal_tolerance_xy, s.goal_tolerance_yaw, pk.line_poses, pk.line_len, pk.line_dirs,
-            pk.line_kappas, pk.conn_line, pk.conn_index, u, samples, s.target_bias,
+            pk.line_kappas, pk.conn_line, pk.conn_index, u, samples, smap, s.target_bias,
             s.stop == "early", best, alternates, n_track, int(s.track_lead),
             basin_xy, basin_yaw, track_d, track_k,
         )  # fmt: skip

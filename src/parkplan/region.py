@@ -211,6 +211,29 @@ class SamplingRegion:
             self._guided(rng, out, tree)
         return np.ascontiguousarray(out)
 
+    def draw_deferred(
+        self, rng: np.random.Generator, shape: tuple[int, ...], tree: np.ndarray | None = None
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`draw`, with the mapping of box samples left to the search kernel where no hull or
+        guide needs the samples mapped here: (samples, map) for :func:`mapped_sample`, the same
+        poses bit for bit from the same draws. A search uses a few hundred of a batch's thousands."""
+        if self.hull is not None or (self.guide is not None and tree is not None and len(shape) > 0):
+            return self.draw(rng, shape, tree), np.zeros(SAMPLE_MAP)
+        u = rng.random((*shape, 3))
+        smap = np.zeros(SAMPLE_MAP)
+        smap[1:7] = self.lo[0], self.lo[1], -math.pi, self.hi[0], self.hi[1], math.pi
+        if self.origin is None:
+            smap[0] = 1.0
+            smap[12:16] = self.lo[0], self.hi[0], self.lo[1], self.hi[1]
+        else:
+            f = self.origin
+            smap[0] = 2.0
+            smap[7:12] = f[0], f[1], f[2], math.cos(f[2]), math.sin(f[2])
+            corners = poses_to(f, np.array([[self.lo[0], self.lo[1], 0.0], [self.hi[0], self.lo[1], 0.0],
+                                            [self.hi[0], self.hi[1], 0.0], [self.lo[0], self.hi[1], 0.0]]))
+            smap[12:16] = corners[:, 0].min(), corners[:, 0].max(), corners[:, 1].min(), corners[:, 1].max()
+        return u, smap
+
     def _redraw_outside_hull(self, rng: np.random.Generator, flat: np.ndarray) -> None:
         hull = shapely.Polygon(self.hull) if self.reach is None else self.reach
         shapely.prepare(hull)
@@ -275,6 +298,28 @@ class SamplingRegion:
         if self.hull is None:
             return box
         return float(shapely.Polygon(self.hull).intersection(shapely.box(*self.lo, *self.hi)).area)
+
+
+#: Length of a sample map (:meth:`SamplingRegion.draw_deferred`): kind (0 mapped, 1 box, 2 box in
+#: a frame), box lo (3), hi (3), frame x, y, yaw, cos, sin, and the samples' x, y extent (4).
+SAMPLE_MAP = 16
+
+
+@njit(cache=True, inline="always")
+def mapped_sample(samples: np.ndarray, it: int, m: int, smap: np.ndarray):
+    """Sample ``samples[it, m]`` in the planning frame, mapped as :meth:`SamplingRegion.draw`
+    would have mapped it (the same arithmetic as ``_box`` and :func:`_box_to_planning`)."""
+    if smap[0] == 0.0:
+        return samples[it, m, 0], samples[it, m, 1], samples[it, m, 2]
+    bx = smap[1] + (smap[4] - smap[1]) * samples[it, m, 0]
+    by = smap[2] + (smap[5] - smap[2]) * samples[it, m, 1]
+    byaw = smap[3] + (smap[6] - smap[3]) * samples[it, m, 2]
+    if smap[0] == 1.0:
+        return bx, by, byaw
+    dx = bx - smap[7]
+    dy = by - smap[8]
+    c, s = smap[10], smap[11]
+    return c * dx + s * dy, -s * dx + c * dy, wrap(byaw - smap[9])
 
 
 @njit(cache=True)

@@ -63,6 +63,7 @@ from parkplan.borrowed import borrowed
 from parkplan.collision import CollisionModel, motion_free, pose_free
 from parkplan.poses import angle_diff, compose, in_frame, mover, pose_distance
 from parkplan.pursuit import Motions, best_candidate, resolve, within
+from parkplan.region import mapped_sample
 from parkplan.vehicle import arc_step
 
 
@@ -316,12 +317,18 @@ def _insert(head: np.ndarray, nxt: np.ndarray, grid: np.ndarray, nodes: np.ndarr
 
 
 @njit(cache=True)
-def _build_grid(nodes: np.ndarray, count: int, targets: np.ndarray, samples: np.ndarray):
-    """A uniform grid (linked lists per cell) over everything the search can query or insert."""
-    xmin = min(nodes[:count, 0].min(), targets[:, 0].min(), samples[:, :, 0].min())
-    xmax = max(nodes[:count, 0].max(), targets[:, 0].max(), samples[:, :, 0].max())
-    ymin = min(nodes[:count, 1].min(), targets[:, 1].min(), samples[:, :, 1].min())
-    ymax = max(nodes[:count, 1].max(), targets[:, 1].max(), samples[:, :, 1].max())
+def _build_grid(nodes: np.ndarray, count: int, targets: np.ndarray, samples: np.ndarray, smap: np.ndarray):
+    """A uniform grid (linked lists per cell) over everything the search can query or insert
+    (samples mapped by ``smap``, :func:`~parkplan.region.mapped_sample`: their extent is known)."""
+    if smap[0] == 0.0:
+        sx0, sx1 = samples[:, :, 0].min(), samples[:, :, 0].max()
+        sy0, sy1 = samples[:, :, 1].min(), samples[:, :, 1].max()
+    else:
+        sx0, sx1, sy0, sy1 = smap[12], smap[13], smap[14], smap[15]
+    xmin = min(nodes[:count, 0].min(), targets[:, 0].min(), sx0)
+    xmax = max(nodes[:count, 0].max(), targets[:, 0].max(), sx1)
+    ymin = min(nodes[:count, 1].min(), targets[:, 1].min(), sy0)
+    ymax = max(nodes[:count, 1].max(), targets[:, 1].max(), sy1)
     cell = max(NN_CELL, math.sqrt((xmax - xmin + 1.0) * (ymax - ymin + 1.0) / 65536.0))
     nx = int((xmax - xmin) / cell) + 1
     ny = int((ymax - ymin) / cell) + 1
@@ -438,6 +445,7 @@ def grow(
     node_index: np.ndarray,
     u_choice: np.ndarray,
     samples: np.ndarray,
+    smap: np.ndarray,
     bias: float,
     early: bool,
     best: np.ndarray,
@@ -473,7 +481,7 @@ def grow(
     model, mo = borrowed(model), borrowed(mo)  # read-only: no reference counting below (borrowed.py)
     yaw_order = np.argsort(targets[:, 2])
     yaw_sorted = targets[yaw_order, 2].copy()
-    head, nxt, grid = _build_grid(nodes, count, targets, samples)
+    head, nxt, grid = _build_grid(nodes, count, targets, samples, smap)
     blocked = np.zeros((nodes.shape[0], 2), dtype=np.bool_)
     skip = np.full(nodes.shape[0], -1, dtype=np.int64)  # step at which a node was left out of the query
     cand_at = np.full(line_poses.shape[:2], -1, dtype=np.int64)  # candidate of each line pose
@@ -489,9 +497,9 @@ def grow(
             ptr = (ptr + 1) % order.shape[0]
             px, py, pyaw = targets[j, 0], targets[j, 1], targets[j, 2]
         else:
-            px, py, pyaw = samples[it, 0, 0], samples[it, 0, 1], samples[it, 0, 2]
+            px, py, pyaw = mapped_sample(samples, it, 0, smap)
             for m in range(samples.shape[1]):
-                px, py, pyaw = samples[it, m, 0], samples[it, m, 1], samples[it, m, 2]
+                px, py, pyaw = mapped_sample(samples, it, m, smap)
                 if pose_free(model, px, py, pyaw):
                     break
         ok = False
