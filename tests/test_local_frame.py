@@ -155,3 +155,24 @@ def test_samples_stay_in_the_hull_of_the_obstacles() -> None:
     assert inside.mean() > 0.999
     again = region.draw(np.random.default_rng(0), (2000, 4)).reshape(-1, 3)
     np.testing.assert_array_equal(samples, again)  # the seed decides
+
+
+@pytest.mark.parametrize("scale", [1.0, 30.0, 1.0e9])
+def test_frame_maps_are_the_plain_formulas_bit_for_bit(scale: float) -> None:
+    # The compiled maps compute "subtract, then rotate" (and back) exactly as the numpy formulas.
+    from parkplan.frames import poses_to
+    from parkplan.poses import wrap_array
+
+    rng = np.random.default_rng(int(scale) % 97)
+    for _ in range(20):
+        f = np.array([rng.normal() * scale, rng.normal() * scale, rng.uniform(-4.0, 4.0)])
+        p = np.column_stack((rng.normal(size=(200, 2)) * scale, rng.uniform(-7.0, 7.0, 200)))
+        p[:4, 2] = [math.pi, -math.pi, 0.0, 3.0 * math.pi]
+        c, s = math.cos(f[2]), math.sin(f[2])
+        dx, dy = p[:, 0] - f[0], p[:, 1] - f[1]
+        into = np.column_stack((c * dx + s * dy, -s * dx + c * dy))
+        out = np.column_stack((f[0] + (c * p[:, 0] - s * p[:, 1]), f[1] + (s * p[:, 0] + c * p[:, 1])))
+        np.testing.assert_array_equal(points_to(f, p[:, :2]), into)
+        np.testing.assert_array_equal(points_from(f, p[:, :2]), out)
+        np.testing.assert_array_equal(poses_to(f, p), np.column_stack((into, wrap_array(p[:, 2] - f[2]))))
+        np.testing.assert_array_equal(poses_from(f, p), np.column_stack((out, wrap_array(p[:, 2] + f[2]))))

@@ -26,8 +26,9 @@ import dataclasses
 import math
 
 import numpy as np
+from numba import njit
 
-from parkplan.poses import wrap_array
+from parkplan.poses import wrap, wrap_array
 from parkplan.result import Path
 from parkplan.scenario import Scenario
 
@@ -37,32 +38,47 @@ WALL_THICKNESS = 1.0
 
 def points_to(frame: np.ndarray, points: np.ndarray) -> np.ndarray:
     """Points (N, 2) expressed in ``frame`` (x, y, yaw): subtract its position, then rotate."""
-    pts = np.asarray(points, dtype=float).reshape(-1, 2)
-    c, s = math.cos(frame[2]), math.sin(frame[2])
-    dx, dy = pts[:, 0] - frame[0], pts[:, 1] - frame[1]
-    return np.column_stack((c * dx + s * dy, -s * dx + c * dy))
+    pts = np.ascontiguousarray(np.asarray(points, dtype=float).reshape(-1, 2))
+    return _map(float(frame[0]), float(frame[1]), float(frame[2]), pts, True)
 
 
 def points_from(frame: np.ndarray, points: np.ndarray) -> np.ndarray:
     """Points (N, 2) given in ``frame`` mapped back to the frame it is given in."""
-    pts = np.asarray(points, dtype=float).reshape(-1, 2)
-    c, s = math.cos(frame[2]), math.sin(frame[2])
-    x, y = pts[:, 0], pts[:, 1]
-    return np.column_stack((frame[0] + (c * x - s * y), frame[1] + (s * x + c * y)))
+    pts = np.ascontiguousarray(np.asarray(points, dtype=float).reshape(-1, 2))
+    return _map(float(frame[0]), float(frame[1]), float(frame[2]), pts, False)
 
 
 def poses_to(frame: np.ndarray, poses: np.ndarray) -> np.ndarray:
     """Poses (N, 3) expressed in ``frame``."""
-    poses = np.atleast_2d(np.asarray(poses, dtype=float))
-    xy = points_to(frame, poses[:, :2])
-    return np.column_stack((xy, wrap_array(poses[:, 2] - frame[2])))
+    poses = np.ascontiguousarray(np.atleast_2d(np.asarray(poses, dtype=float)))
+    return _map(float(frame[0]), float(frame[1]), float(frame[2]), poses, True)
 
 
 def poses_from(frame: np.ndarray, poses: np.ndarray) -> np.ndarray:
     """Poses (N, 3) given in ``frame`` mapped back."""
-    poses = np.atleast_2d(np.asarray(poses, dtype=float))
-    xy = points_from(frame, poses[:, :2])
-    return np.column_stack((xy, wrap_array(poses[:, 2] + frame[2])))
+    poses = np.ascontiguousarray(np.atleast_2d(np.asarray(poses, dtype=float)))
+    return _map(float(frame[0]), float(frame[1]), float(frame[2]), poses, False)
+
+
+@njit(cache=True)
+def _map(fx: float, fy: float, fyaw: float, rows: np.ndarray, into: bool) -> np.ndarray:
+    """Rows (x, y) or (x, y, yaw) mapped into the frame (``into``: subtract, then rotate) or out
+    of it (rotate, then add); a yaw column is wrapped to (-pi, pi]. One pass: most maps are of a
+    few poses, where numpy's per-call overhead was most of the time."""
+    c, s = math.cos(fyaw), math.sin(fyaw)
+    out = np.empty_like(rows)
+    for i in range(rows.shape[0]):
+        x, y = rows[i, 0], rows[i, 1]
+        if into:
+            dx, dy = x - fx, y - fy
+            out[i, 0] = c * dx + s * dy
+            out[i, 1] = -s * dx + c * dy
+        else:
+            out[i, 0] = fx + (c * x - s * y)
+            out[i, 1] = fy + (s * x + c * y)
+        if rows.shape[1] > 2:
+            out[i, 2] = wrap(rows[i, 2] - fyaw if into else rows[i, 2] + fyaw)
+    return out
 
 
 def box_corners(bounds: tuple[float, float, float, float]) -> np.ndarray:
