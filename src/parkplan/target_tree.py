@@ -221,36 +221,64 @@ class TargetTree:
 
     def packed(self) -> PackedTree:
         """Padded arrays for the compiled RRT kernel (see :class:`PackedTree`)."""
-        n_lines = len(self.lines)
-        width = max(len(line.poses) for line in self.lines)
-        line_poses = np.zeros((n_lines, width, 3))
-        line_len = np.zeros(n_lines, dtype=np.int64)
-        line_dirs = np.zeros((n_lines, max(width - 1, 1)), dtype=np.int64)
-        line_kappas = np.zeros((n_lines, max(width - 1, 1)))
-        for i, line in enumerate(self.lines):
-            n = len(line.poses)
-            line_poses[i, :n] = line.poses
-            line_len[i] = n
-            line_dirs[i, : n - 1] = line.directions
-            line_kappas[i, : n - 1] = line.kappas
-        # Candidates: the fixed-angle part of each line, up to its innermost node.
-        stops = np.array([int(line.node_index.max()) + 1 for line in self.lines], dtype=np.int64)
-        offsets = np.cumsum(stops) - stops
-        cl = np.repeat(np.arange(n_lines, dtype=np.int64), stops)
-        ci = np.arange(int(stops.sum()), dtype=np.int64) - np.repeat(offsets, stops)
-        nodes = [offset + line.node_index for offset, line in zip(offsets, self.lines, strict=True)]
-        sample_a = np.concatenate(nodes)
-        layer = np.concatenate([np.arange(len(line.node_index)) for line in self.lines])  # outermost first
-        order = sample_a[np.lexsort((cl[sample_a], layer))]
-        poses = line_poses[cl, ci]
-        goal = line_poses[cl, line_len[cl] - 1]
+        lines = self.lines
         along = self.kind in self.settings.extend_kinds  # perpendicular: lines along the aisle count
         chased = np.array([line.complete or (along and _fixed_turn(line) >= 0.5 * math.pi - 1e-9)
-                           for line in self.lines])  # fmt: skip
-        if chased.any():  # sample the nodes of complete lines only (module docstring)
-            order = order[chased[cl[order]]]
-        return PackedTree(line_poses, line_len, line_dirs, line_kappas, cl, ci, poses,
-                          in_frames(poses, goal), goal, order)
+                           for line in lines])  # fmt: skip
+        return PackedTree(*_pack(
+            np.concatenate([line.poses for line in lines]),
+            np.concatenate([line.directions for line in lines]).astype(np.int64),
+            np.concatenate([line.kappas for line in lines]).astype(float),
+            np.array([len(line.poses) for line in lines], dtype=np.int64),
+            np.concatenate([line.node_index for line in lines]).astype(np.int64),
+            np.array([len(line.node_index) for line in lines], dtype=np.int64), chased,
+        ))  # fmt: skip
+
+
+@njit(cache=True)
+def _pack(poses, dirs, kappas, n_poses, nodes, n_nodes, chased):
+    """:class:`PackedTree`'s arrays from the lines' arrays one after another (``n_poses`` poses and
+    ``n_nodes`` nodes each). Candidates: each line's poses up to its innermost node; order: the
+    outermost node of every line (of the ``chased`` lines, if any is), then the next layer in."""
+    n_lines = n_poses.shape[0]
+    width = n_poses.max()
+    line_poses = np.zeros((n_lines, width, 3))
+    line_dirs = np.zeros((n_lines, max(width - 1, 1)), dtype=np.int64)
+    line_kappas = np.zeros((n_lines, max(width - 1, 1)))
+    first_node = np.zeros(n_lines + 1, dtype=np.int64)
+    stops = np.zeros(n_lines, dtype=np.int64)
+    p = m = 0
+    for i in range(n_lines):
+        n = n_poses[i]
+        line_poses[i, :n] = poses[p : p + n]
+        line_dirs[i, : n - 1] = dirs[m : m + n - 1]
+        line_kappas[i, : n - 1] = kappas[m : m + n - 1]
+        p += n
+        m += n - 1
+        first_node[i + 1] = first_node[i] + n_nodes[i]
+        stops[i] = nodes[first_node[i] : first_node[i + 1]].max() + 1
+    offsets = np.cumsum(stops) - stops
+    total = stops.sum()
+    cl = np.empty(total, dtype=np.int64)
+    ci = np.empty(total, dtype=np.int64)
+    cand = np.empty((total, 3))
+    goal = np.empty((total, 3))
+    for i in range(n_lines):
+        for k in range(stops[i]):
+            c = offsets[i] + k
+            cl[c], ci[c] = i, k
+            cand[c] = line_poses[i, k]
+            goal[c] = line_poses[i, n_poses[i] - 1]
+    use = chased if chased.any() else np.ones(n_lines, dtype=np.bool_)
+    order = np.empty(first_node[n_lines], dtype=np.int64)
+    n_order = 0
+    for layer in range(n_nodes.max()):
+        for i in range(n_lines):
+            if use[i] and layer < n_nodes[i]:
+                order[n_order] = offsets[i] + nodes[first_node[i] + layer]
+                n_order += 1
+    return (line_poses, n_poses.astype(np.int64), line_dirs, line_kappas, cl, ci, cand, in_frames(cand, goal),
+            goal, order[:n_order].copy())  # fmt: skip
 
 
 class PackedTree(NamedTuple):
