@@ -613,20 +613,26 @@ def point_in_polygon(verts: np.ndarray, start: int, stop: int, px: float, py: fl
     return inside
 
 
-@njit(cache=True)
-def rect_collides(model: CollisionModel, x: float, y: float, yaw: float, grow: float) -> bool:
-    """Does the body at pose (x, y, yaw), grown by ``grow`` on every side, collide?"""
-    rear = model.body[0] + grow
-    front = model.body[1] + grow
-    b = model.body[2] + grow
+@njit(cache=True, inline="always")
+def rect_frame(x: float, y: float, yaw: float, rear: float, front: float, b: float):
+    """The rectangle reaching ``rear`` behind and ``front`` ahead of the pose, ``b`` to each side:
+    its half length, cos and sin of the heading, centre, and its bounding box's half extents."""
     a = 0.5 * (front + rear)
     off = 0.5 * (front - rear)
     c = math.cos(yaw)
     s = math.sin(yaw)
     cx = x + c * off
     cy = y + s * off
-    ex = abs(c) * a + abs(s) * b
-    ey = abs(s) * a + abs(c) * b
+    return a, c, s, cx, cy, abs(c) * a + abs(s) * b, abs(s) * a + abs(c) * b
+
+
+@njit(cache=True)
+def rect_collides(model: CollisionModel, x: float, y: float, yaw: float, grow: float) -> bool:
+    """Does the body at pose (x, y, yaw), grown by ``grow`` on every side, collide?"""
+    rear = model.body[0] + grow
+    front = model.body[1] + grow
+    b = model.body[2] + grow
+    a, c, s, cx, cy, ex, ey = rect_frame(x, y, yaw, rear, front, b)
     bd = model.bounds
     if cx - ex < bd[0] or cx + ex > bd[1] or cy - ey < bd[2] or cy + ey > bd[3]:
         return True
@@ -709,14 +715,9 @@ def _sweep_quick_free(
     rear = model.body[0] + grow
     front = model.body[1] + grow
     b = model.body[2] + grow
-    c = math.cos(yaw)
-    s = math.sin(yaw)
-    a = 0.5 * (front + rear)
-    off = 0.5 * (front - rear)
-    cx = x + c * off
-    cy = y + s * off
-    ex = abs(c) * a + abs(s) * b + travel
-    ey = abs(s) * a + abs(c) * b + travel
+    a, c, s, cx, cy, ex, ey = rect_frame(x, y, yaw, rear, front, b)
+    ex += travel
+    ey += travel
     bd = model.bounds
     if cx - ex < bd[0] or cx + ex > bd[1] or cy - ey < bd[2] or cy + ey > bd[3]:
         return False
@@ -814,21 +815,14 @@ def quick_reach(model: CollisionModel, x: float, y: float, yaw: float, grow: flo
     rear = model.body[0] + grow
     front = model.body[1] + grow
     b = model.body[2] + grow
-    c = math.cos(yaw)
-    s = math.sin(yaw)
-    a = 0.5 * (front + rear)
-    off = 0.5 * (front - rear)
-    cx = x + c * off
-    cy = y + s * off
-    ex = abs(c) * a + abs(s) * b
-    ey = abs(s) * a + abs(c) * b
+    a, c, s, cx, cy, ex, ey = rect_frame(x, y, yaw, rear, front, b)
     bd = model.bounds
     reach = min(cx - ex - bd[0], bd[1] - cx - ex, cy - ey - bd[2], bd[3] - cy - ey)
     piece = (front + rear) / N_DISCS
     r = math.sqrt((0.5 * piece) ** 2 + b * b)
     g = model.clear_grid
     x0, y0, h, gc, gs = g[0], g[1], g[2], g[3], g[4]
-    u, v = gc * x + gs * y, gc * y - gs * x
+    u, v = gc * x + gs * y, gc * y - gs * x  # as in _quick_free
     cu, su = gc * c + gs * s, gc * s - gs * c
     ny, nx = clear.shape
     for k in range(N_DISCS):

@@ -104,6 +104,7 @@ from parkplan.collision import (
     point_in_polygon,
     pose_free,
     quick_reach,
+    rect_frame,
 )
 from parkplan.poses import in_frames
 from parkplan.replay import replay
@@ -347,19 +348,12 @@ def _clear_of(poses: np.ndarray, which: np.ndarray, poly: np.ndarray, rear: floa
     convex polygon ``poly``? The collision checker's exact test (rect_collides with no bounds, no
     margin, no field), with the same arithmetic, for one small obstacle and many poses."""
     out = np.empty(which.shape[0], dtype=np.bool_)
-    a = 0.5 * (front + rear)
-    off = 0.5 * (front - rear)
     n = poly.shape[0]
     lo_x, hi_x = poly[:, 0].min(), poly[:, 0].max()
     lo_y, hi_y = poly[:, 1].min(), poly[:, 1].max()
     for m in range(which.shape[0]):
         x, y, yaw = poses[which[m], 0], poses[which[m], 1], poses[which[m], 2]
-        c = math.cos(yaw)
-        s = math.sin(yaw)
-        cx = x + c * off
-        cy = y + s * off
-        ex = abs(c) * a + abs(s) * b
-        ey = abs(s) * a + abs(c) * b
+        a, c, s, cx, cy, ex, ey = rect_frame(x, y, yaw, rear, front, b)
         hit = False
         for e in range(n):
             x0, y0, x1, y1 = poly[e, 0], poly[e, 1], poly[(e + 1) % n, 0], poly[(e + 1) % n, 1]
