@@ -169,3 +169,14 @@ def test_cut_keeps_touching_parts_and_tells_convex_from_concave() -> None:
         piece = geometry.cut(i, box, np.array(limits))
         want = shapely.intersection(geometry.polys[i], box)
         assert not piece.is_empty and np.allclose(piece.bounds, want.bounds, atol=1e-12)
+
+
+def test_convexity_ignores_repeated_vertices() -> None:
+    # A repeated vertex makes a zero-length edge; the turn at a reflex vertex next to it still counts.
+    from parkplan.classify import _convex
+
+    rings = [np.array([[-1, 1], [-2, 0], [-2, 0], [-4.5, 0.5], [-2, -1.5]], dtype=float),  # reflex
+             np.array([[0, 0], [2, 0], [2, 0], [2, 1], [0, 1]], dtype=float)]  # convex  # fmt: skip
+    verts = np.concatenate(rings)
+    size = np.array([len(r) for r in rings])
+    assert _convex(verts, np.cumsum(size) - size, size).tolist() == [False, True]

@@ -176,3 +176,22 @@ def test_frame_maps_are_the_plain_formulas_bit_for_bit(scale: float) -> None:
         np.testing.assert_array_equal(points_from(f, p[:, :2]), out)
         np.testing.assert_array_equal(poses_to(f, p), np.column_stack((into, wrap_array(p[:, 2] - f[2]))))
         np.testing.assert_array_equal(poses_from(f, p), np.column_stack((out, wrap_array(p[:, 2] + f[2]))))
+
+
+def test_pose_maps_refuse_rows_that_are_not_poses() -> None:
+    from parkplan.frames import poses_to
+
+    f = np.array([1.0, 2.0, 0.3])
+    for bad in (np.ones((2, 4)), np.array([]), np.ones((2, 2))):
+        with pytest.raises(ValueError, match="poses"):
+            poses_to(f, bad)
+    assert poses_to(f, np.zeros((0, 3))).shape == (0, 3)
+
+
+def test_rigid_image_cleans_vertices_that_rounding_merged() -> None:
+    # Polygons moved rigidly are taken unchecked, unless rounding (far out) merged two vertices.
+    sc = echelon_lot()
+    box = np.array([[0.0, 0.0], [4.0, 0.0], [4.0, 3.0], [0.0, 3.0]])
+    assert sc._rigid_image((box,)).obstacles[0] is box
+    merged = np.array([[0.0, 0.0], [4.0, 0.0], [4.0, 3.0], [4.0, 3.0], [0.0, 3.0]])
+    np.testing.assert_array_equal(sc._rigid_image((merged,)).obstacles[0], box)

@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from parkplan.collision import CollisionChecker, motion_free, motion_samples, quick_reach
+from parkplan.collision import CollisionChecker, grown_travel, motion_free, motion_samples, quick_reach
 from parkplan.frames import mirror
 from parkplan.lots import echelon_lot, parallel_lot, perpendicular_lot
 from parkplan.planner import ParkingPlanner, PlannerSettings
@@ -25,7 +25,7 @@ from parkplan.target_tree import (
     handover,
     point_tree,
 )
-from parkplan.vehicle import arc_step
+from parkplan.vehicle import Vehicle, arc_step
 
 LOTS = {"perpendicular": perpendicular_lot, "parallel": parallel_lot, "echelon": echelon_lot}
 PAPER_COUNTS = {"perpendicular": (31, 620), "parallel": (62, 1240), "echelon": (16, 320)}
@@ -326,11 +326,32 @@ def test_free_run_counts_what_testing_each_motion_counts(lot: str) -> None:
         assert got == _run_one_by_one(model, x, y, yaw, kappa, s, n)
         counts.append((got, n))
         travel, _, grow = motion_samples(model, kappa, s)
-        reach = quick_reach(model, x, y, yaw, grow)
-        if reach > travel:  # what the field proves free is free
-            assert _run_one_by_one(model, x, y, yaw, kappa, s, int(reach / travel)) == int(reach / travel)
+        reach, room = quick_reach(model, x, y, yaw, grow)
+        k = min(int(reach / travel), int(min(room, 1e6) / grown_travel(model, kappa, s, grow)))
+        if k > 0:  # what the field proves free is free
+            assert _run_one_by_one(model, x, y, yaw, kappa, s, k) == k
     assert any(got == n > 20 for got, n in counts) and any(0 < got < n for got, n in counts)
     assert any(got == 0 for got, _ in counts)
+
+
+def test_free_run_at_a_bounds_side_counts_what_testing_each_motion_counts() -> None:
+    """Driving almost straight at a side of the bounds: a corner of a sample's grown rectangle
+    moves farther than the body travel, and the block's room to the bounds must allow for it (a
+    review found blocks one motion too long: a rectangle 1e-6 m outside the bounds)."""
+    from parkplan.collision import build_model
+
+    posts = [np.array([[-30, -18.0], [-29.9, -18.0], [-29.9, -17.9], [-30, -17.9]]),
+             np.array([[30, 4.0], [30.1, 4.0], [30.1, 4.1], [30, 4.1]])]  # fmt: skip
+    v = Vehicle()
+    rng = np.random.default_rng(0)
+    two_deg = math.tan(math.radians(2.0)) / v.wheelbase
+    cases = ((0.05, 0.1, (3e-4, 2.5e-3), (-9.0, -5.0)), (0.5, 0.5, (two_deg, two_deg), (0.0, 0.4)))
+    for res, s, kappas, ys in cases:  # resolution, step, curvatures, start y: runs into the side y = 5
+        model = build_model(posts, v, bounds=(-40, 40, -20, 5.0), resolution=res)
+        for _ in range(3000):
+            kappa, x, y = rng.uniform(*kappas), rng.uniform(-2.0, 2.0), rng.uniform(*ys)
+            assert free_run(model, x, y, math.pi / 2, kappa, s, 400) == _run_one_by_one(
+                model, x, y, math.pi / 2, kappa, s, 400)
 
 
 @pytest.mark.parametrize(

@@ -23,10 +23,10 @@ the same test as the collision checker's with translation in place of driving.
 The two slot patterns exclude each other (parallel needs a side that is not tight).
 
 **Echelon or perpendicular.** Both flanks of the slot end at its mouth. For each side, the obstacle
-material in a strip along the car's side (an obstacle that only touches the strip's edge adds
-none), from the side line out to ``max(gap + 0.1 m, w / 2)`` and reaching ``L`` beyond both ends
-of the car, is projected onto the car axis; the runs of it that
-overlap the car's own extent are the flank, and their end towards the exit is the flank end (the
+material in a strip along the car's side (an obstacle, or a part of one, that only touches the
+strip's edge adds none), from the side line out to ``max(gap + 0.1 m, w / 2)`` and reaching
+``L`` beyond both ends of the car, is projected onto the car axis; the runs of it that overlap
+the car's own extent are the flank, and their end towards the exit is the flank end (the
 mouth corner). The strip is thin, so that a slanted end is measured near where it leaves the
 flank's face rather than further along its slant, but at least ``w / 2`` deep, so that a flank
 farther than a wall across the stall's back (shallow echelon rows) is still seen. The *mouth
@@ -138,8 +138,8 @@ class _Geometry:
         return shapely.intersection(self.polys[i], box)
 
     def pieces(self, x0: float, x1: float, y0: float, y1: float) -> np.ndarray:
-        """The parts of the obstacles that overlap the box, cut to it, as shapely geometries (empty
-        for an obstacle that only touches its edge)."""
+        """The parts of the obstacles that overlap the box, cut to it, as shapely geometries: areas
+        only (an obstacle, or a part of one, that only touches the box's edge adds nothing)."""
         near = self.polys[self.tree.query(shapely.box(x0, y0, x1, y1), predicate="intersects")]
         return shapely.clip_by_rect(near, x0, y0, x1, y1)  # several times faster than intersection
 
@@ -178,16 +178,22 @@ def gaps(geometry: _Geometry, vehicle: Vehicle) -> tuple[float, float, float, fl
 
 @njit(cache=True)
 def _convex(verts, first, size) -> np.ndarray:
-    """Is each polygon ``verts[first : first + size]`` convex? (Simple polygons: every turn one way.)"""
+    """Is each polygon ``verts[first : first + size]`` convex? (Simple polygons: every turn between
+    consecutive edges one way; edges of zero length, from repeated vertices, are left out.)"""
     out = np.ones(len(size), dtype=np.bool_)
     for p in range(len(size)):
         o, n = first[p], size[p]
-        sign = 0.0
+        edges = np.empty((n, 2))
+        m = 0
         for e in range(n):
-            ax, ay = verts[o + e, 0], verts[o + e, 1]
-            bx, by = verts[o + (e + 1) % n, 0], verts[o + (e + 1) % n, 1]
-            cx, cy = verts[o + (e + 2) % n, 0], verts[o + (e + 2) % n, 1]
-            turn = (bx - ax) * (cy - by) - (by - ay) * (cx - bx)
+            dx = verts[o + (e + 1) % n, 0] - verts[o + e, 0]
+            dy = verts[o + (e + 1) % n, 1] - verts[o + e, 1]
+            if dx != 0.0 or dy != 0.0:
+                edges[m, 0], edges[m, 1] = dx, dy
+                m += 1
+        sign = 0.0
+        for e in range(m):
+            turn = edges[e, 0] * edges[(e + 1) % m, 1] - edges[e, 1] * edges[(e + 1) % m, 0]
             if turn != 0.0:
                 if sign != 0.0 and (turn > 0.0) != (sign > 0.0):
                     out[p] = False

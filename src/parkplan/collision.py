@@ -700,27 +700,38 @@ def body_travel(model: CollisionModel, kappa: float, s: float) -> float:
     A body point at distance rho from the turning centre travels |s| * |kappa| * rho; the
     farthest corner gives rho^2 = (1/|kappa| + half width)^2 + reach^2.
     """
-    reach = max(model.body[0], model.body[1]) + model.body[3]
-    half = model.body[2] + model.body[3]
+    return grown_travel(model, kappa, s, model.body[3])
+
+
+@njit(cache=True)
+def grown_travel(model: CollisionModel, kappa: float, s: float, grow: float) -> float:
+    """:func:`body_travel` of the body grown by ``grow`` (not the margin) on every side: how far
+    a corner of a sample's grown rectangle moves, which is what its room to the bounds must allow."""
+    reach = max(model.body[0], model.body[1]) + grow
+    half = model.body[2] + grow
     k = abs(kappa)
     return abs(s) * math.sqrt((1.0 + k * half) ** 2 + (k * reach) ** 2)
 
 
 @njit(cache=True)
 def _sweep_quick_free(
-    model: CollisionModel, x: float, y: float, yaw: float, grow: float, travel: float
-) -> bool:
-    """Does one look-up prove the whole motion free? Every sample's grown rectangle lies in the
-    start's discs grown by ``travel`` (no body point moves farther), and in the bounds grown alike."""
+    model: CollisionModel, x: float, y: float, yaw: float, grow: float, travel: float, kappa: float,
+    step: float,
+) -> bool:  # fmt: skip
+    """Does one look-up prove the whole motion (kappa, step) free? Every sample's grown rectangle
+    lies in the start's discs grown by ``travel`` (no point of the body axis moves farther), and
+    in the bounds less the travel of the grown rectangle's corners (:func:`grown_travel`)."""
     rear = model.body[0] + grow
     front = model.body[1] + grow
     b = model.body[2] + grow
     a, c, s, cx, cy, ex, ey = rect_frame(x, y, yaw, rear, front, b)
-    ex += travel
-    ey += travel
     bd = model.bounds
-    if cx - ex < bd[0] or cx + ex > bd[1] or cy - ey < bd[2] or cy + ey > bd[3]:
-        return False
+    if bd[0] > -np.inf or bd[1] < np.inf or bd[2] > -np.inf or bd[3] < np.inf:
+        edge = grown_travel(model, kappa, step, grow)
+        ex += edge
+        ey += edge
+        if cx - ex < bd[0] or cx + ex > bd[1] or cy - ey < bd[2] or cy + ey > bd[3]:
+            return False
     return _quick_free(model, x, y, c, s, rear, front, b, travel)
 
 
@@ -760,7 +771,7 @@ def motion_free_from(
     sqrt(2) (grow - margin)`` holds every sample's.
     """
     travel, n, grow = motion_samples(model, kappa, s)
-    if _sweep_quick_free(model, x, y, yaw, grow, travel):
+    if _sweep_quick_free(model, x, y, yaw, grow, travel, kappa, s):
         return True
     ex, ey, eyaw = arc_step(x, y, yaw, kappa, s)
     if rect_collides(model, ex, ey, eyaw, grow):
@@ -783,7 +794,7 @@ def motion_free(
     motions each one's start is the previous one's end, tested with the same growth.
     """
     travel, n, grow = motion_samples(model, kappa, s)
-    if _sweep_quick_free(model, x, y, yaw, grow, travel):
+    if _sweep_quick_free(model, x, y, yaw, grow, travel, kappa, s):
         return True
     return motion_exact(model, x, y, yaw, kappa, s, start_free, n, grow)
 
@@ -802,22 +813,22 @@ def motion_exact(
 
 
 @njit(cache=True)
-def quick_reach(model: CollisionModel, x: float, y: float, yaw: float, grow: float) -> float:
-    """How far the clearance field proves the body free to travel from this pose [m].
-
-    Any sweep in which no body point travels ``t`` < this or farther passes
-    :func:`_sweep_quick_free` (with ``grow``): the least, over the discs, of clearance less radius,
-    and over the bounds, of the room beyond the rectangle's bounding box. 0 where nothing is proven.
-    """
+def quick_reach(model: CollisionModel, x: float, y: float, yaw: float, grow: float):
+    """How far the clearance field proves the body free to travel from this pose [m]: (reach,
+    room). Any sweep in which no point of the body axis travels ``reach`` or farther, and no
+    corner of the ``grow``-grown rectangle ``room`` or farther, passes :func:`_sweep_quick_free`:
+    ``reach`` is the least, over the discs, of clearance less radius (0 where nothing is proven),
+    ``room`` the least room between the rectangle's bounding box and the bounds (inf without)."""
     clear = model.clear
     if clear.shape[0] == 0:
-        return 0.0
+        return 0.0, 0.0
     rear = model.body[0] + grow
     front = model.body[1] + grow
     b = model.body[2] + grow
     a, c, s, cx, cy, ex, ey = rect_frame(x, y, yaw, rear, front, b)
     bd = model.bounds
-    reach = min(cx - ex - bd[0], bd[1] - cx - ex, cy - ey - bd[2], bd[3] - cy - ey)
+    room = min(cx - ex - bd[0], bd[1] - cx - ex, cy - ey - bd[2], bd[3] - cy - ey)
+    reach = np.inf
     piece = (front + rear) / N_DISCS
     r = math.sqrt((0.5 * piece) ** 2 + b * b)
     g = model.clear_grid
@@ -830,9 +841,9 @@ def quick_reach(model: CollisionModel, x: float, y: float, yaw: float, grow: flo
         i = int(math.floor((u + cu * t - x0) / h))
         j = int(math.floor((v + su * t - y0) / h))
         if i < 0 or i >= nx or j < 0 or j >= ny:
-            return 0.0
+            return 0.0, room
         reach = min(reach, clear[j, i] - r)
-    return max(reach, 0.0)
+    return max(reach, 0.0), room
 
 
 @njit(cache=True)

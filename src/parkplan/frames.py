@@ -50,14 +50,19 @@ def points_from(frame: np.ndarray, points: np.ndarray) -> np.ndarray:
 
 def poses_to(frame: np.ndarray, poses: np.ndarray) -> np.ndarray:
     """Poses (N, 3) expressed in ``frame``."""
-    poses = np.ascontiguousarray(np.atleast_2d(np.asarray(poses, dtype=float)))
-    return _map(float(frame[0]), float(frame[1]), float(frame[2]), poses, True)
+    return _map(float(frame[0]), float(frame[1]), float(frame[2]), _pose_rows(poses), True)
 
 
 def poses_from(frame: np.ndarray, poses: np.ndarray) -> np.ndarray:
     """Poses (N, 3) given in ``frame`` mapped back."""
-    poses = np.ascontiguousarray(np.atleast_2d(np.asarray(poses, dtype=float)))
-    return _map(float(frame[0]), float(frame[1]), float(frame[2]), poses, False)
+    return _map(float(frame[0]), float(frame[1]), float(frame[2]), _pose_rows(poses), False)
+
+
+def _pose_rows(poses: np.ndarray) -> np.ndarray:
+    rows = np.ascontiguousarray(np.atleast_2d(np.asarray(poses, dtype=float)))
+    if rows.ndim != 2 or rows.shape[1] != 3:
+        raise ValueError(f"poses: must be (x, y, yaw) rows, got shape {np.shape(poses)}")
+    return rows
 
 
 @njit(cache=True)

@@ -274,6 +274,8 @@ class SamplingRegion:
     def holds(self, vehicle: Vehicle, pose: np.ndarray) -> bool:
         """Does the body at ``pose`` (planning frame) lie inside the box (touching allowed)?"""
         x, y, yaw = (float(v) for v in pose)
+        if not (math.isfinite(x) and math.isfinite(y) and math.isfinite(yaw)):
+            return False
         if self.origin is not None:  # into the box's frame (poses_from, for one pose)
             fx, fy, fyaw = (float(v) for v in self.origin)
             fc, fs = math.cos(fyaw), math.sin(fyaw)

@@ -89,7 +89,16 @@ class Scenario:
         checking them again was most of the cost of moving a scenario.
         """
         out = replace(self, obstacles=(), **changes)
-        object.__setattr__(out, "obstacles", tuple(obstacles))
+        moved = tuple(obstacles)
+        if moved:
+            arr = np.concatenate(moved)
+            sizes = np.array([len(p) for p in moved])
+            ends = np.cumsum(sizes)
+            prev = np.arange(len(arr)) - 1
+            prev[ends - sizes] = ends - 1  # each ring's first vertex follows its last
+            if np.all(arr == arr[prev], axis=1).any():  # rounding merged two vertices (far out)
+                moved = _polygons(moved)  # clean and check again
+        object.__setattr__(out, "obstacles", moved)
         return out
 
     def parked_poses(self) -> np.ndarray:

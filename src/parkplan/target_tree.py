@@ -97,6 +97,7 @@ from parkplan.borrowed import borrowed
 from parkplan.collision import (
     CollisionModel,
     _segment_hits_box,
+    grown_travel,
     motion_exact,
     motion_free,
     motion_free_from,
@@ -383,6 +384,18 @@ def _may_meet(poses: np.ndarray, goal, vehicle: Vehicle, gap: float) -> np.ndarr
     return np.hypot(dx, dy) <= reach * (1.0 + 1e-9) + 1e-9  # rounding: err towards the exact test
 
 
+@njit(cache=True, inline="always")
+def _whole(length: float, per: float, most: int) -> int:
+    """The most whole ``per`` (> 0) that stay strictly below ``length``, at most ``most``."""
+    if per <= 0.0 or length <= 0.0:
+        return 0
+    q = length / per
+    k = most if q > most else int(q)
+    while k > 0 and k * per >= length:
+        k -= 1
+    return k
+
+
 @njit(cache=True)
 def free_run(
     model: CollisionModel, x: float, y: float, yaw: float, kappa: float, s: float, n_max: int
@@ -390,14 +403,17 @@ def free_run(
     """How many consecutive motions (kappa, s) from this pose are collision-free (at most n_max)."""
     model = borrowed(model)  # read-only: no reference counting below (borrowed.py)
     travel, n, grow = motion_samples(model, kappa, s)
+    edge = grown_travel(model, kappa, s, grow)
     i = 0
     while i < n_max:
-        # Motions whose whole sweep the field proves free are passed over together: the same
-        # answer as testing each (their quick accepts pass too), one look-up for many in the open.
-        reach = quick_reach(model, x, y, yaw, grow)
-        k = min(n_max - i, int(reach / travel)) if travel > 0.0 else 0
-        while k > 0 and k * travel >= reach:
-            k -= 1
+        # Motions whose whole sweep the field proves free are passed over together: the discs
+        # grown by the block's travel hold every sample's rectangle, and the bounds their corners'
+        # (motion_free's quick accept, for k motions), so each would be found free; one look-up
+        # for many in the open.
+        reach, room = quick_reach(model, x, y, yaw, grow)
+        k = _whole(reach, travel, n_max - i)
+        if room < np.inf:
+            k = min(k, _whole(room, edge, n_max - i))
         if k == 0:
             if not motion_exact(model, x, y, yaw, kappa, s, i > 0, n, grow):  # start: the last one's end
                 return i
@@ -413,7 +429,8 @@ def _motion_free_at(model, x, y, yaw, kappa, s, k: int) -> bool:
     """Is motion k of the run (kappa, s) from this pose free?
 
     Its start comes from one arc of k motions' length, not from k steps: the same pose to rounding
-    (about 1e-15 m); this pre-check only decides whether the exact count runs.
+    (about 1e-15 m). A collision found here is taken as the run's (so the transition search is
+    exact up to a contact within that rounding); a free answer only lets the exact count run.
     """
     px, py, pyaw = arc_step(x, y, yaw, kappa, k * s)
     return motion_free(model, px, py, pyaw, kappa, s)
