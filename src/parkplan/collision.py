@@ -626,6 +626,15 @@ def rect_frame(x: float, y: float, yaw: float, rear: float, front: float, b: flo
     return a, c, s, cx, cy, abs(c) * a + abs(s) * b, abs(s) * a + abs(c) * b
 
 
+@njit(cache=True, inline="always")
+def edge_meets_rect(x0: float, y0: float, x1: float, y1: float, cx: float, cy: float, c: float, s: float,
+                    a: float, b: float) -> bool:  # fmt: skip
+    """Does the segment (x0, y0)-(x1, y1) meet the rectangle of centre (cx, cy), heading (c, s),
+    half length ``a`` and half width ``b``? (The segment in the rectangle's frame, clipped.)"""
+    ux, uy, vx, vy = x0 - cx, y0 - cy, x1 - cx, y1 - cy
+    return _segment_hits_box(c * ux + s * uy, -s * ux + c * uy, c * vx + s * vy, -s * vx + c * vy, a, b)
+
+
 @njit(cache=True)
 def rect_collides(model: CollisionModel, x: float, y: float, yaw: float, grow: float) -> bool:
     """Does the body at pose (x, y, yaw), grown by ``grow`` on every side, collide?"""
@@ -663,13 +672,7 @@ def rect_collides(model: CollisionModel, x: float, y: float, yaw: float, grow: f
                 if (ex0 > cx + ex or ey0 > cy + ey or max(edges[e, 0], edges[e, 2]) < cx - ex
                         or max(edges[e, 1], edges[e, 3]) < cy - ey):  # fmt: skip
                     continue
-                ux = edges[e, 0] - cx
-                uy = edges[e, 1] - cy
-                vx = edges[e, 2] - cx
-                vy = edges[e, 3] - cy
-                if _segment_hits_box(
-                    c * ux + s * uy, -s * ux + c * uy, c * vx + s * vy, -s * vx + c * vy, a, b
-                ):
+                if edge_meets_rect(edges[e, 0], edges[e, 1], edges[e, 2], edges[e, 3], cx, cy, c, s, a, b):
                     return True
     # No edge meets the rectangle: it is wholly inside or wholly outside each polygon.
     i = int(math.floor((cx - gx0) / cell))

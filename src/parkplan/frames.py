@@ -38,14 +38,16 @@ WALL_THICKNESS = 1.0
 
 def points_to(frame: np.ndarray, points: np.ndarray) -> np.ndarray:
     """Points (N, 2) expressed in ``frame`` (x, y, yaw): subtract its position, then rotate."""
-    pts = np.ascontiguousarray(np.asarray(points, dtype=float).reshape(-1, 2))
-    return _map(float(frame[0]), float(frame[1]), float(frame[2]), pts, True)
+    return _map(float(frame[0]), float(frame[1]), float(frame[2]), _point_rows(points), True)
 
 
 def points_from(frame: np.ndarray, points: np.ndarray) -> np.ndarray:
     """Points (N, 2) given in ``frame`` mapped back to the frame it is given in."""
-    pts = np.ascontiguousarray(np.asarray(points, dtype=float).reshape(-1, 2))
-    return _map(float(frame[0]), float(frame[1]), float(frame[2]), pts, False)
+    return _map(float(frame[0]), float(frame[1]), float(frame[2]), _point_rows(points), False)
+
+
+def _point_rows(points: np.ndarray) -> np.ndarray:
+    return np.ascontiguousarray(np.asarray(points, dtype=float).reshape(-1, 2))
 
 
 def poses_to(frame: np.ndarray, poses: np.ndarray) -> np.ndarray:

@@ -219,20 +219,23 @@ class SamplingRegion:
         poses bit for bit from the same draws. A search uses a few hundred of a batch's thousands."""
         if self.hull is not None or (self.guide is not None and tree is not None and len(shape) > 0):
             return self.draw(rng, shape, tree), np.zeros(SAMPLE_MAP)
-        u = rng.random((*shape, 3))
+        return rng.random((*shape, 3)), self._sample_map()
+
+    def _sample_map(self) -> np.ndarray:
+        """How box samples map to the planning frame (:data:`SAMPLE_MAP`), with their extent."""
         smap = np.zeros(SAMPLE_MAP)
         smap[1:7] = self.lo[0], self.lo[1], -math.pi, self.hi[0], self.hi[1], math.pi
         if self.origin is None:
             smap[0] = 1.0
             smap[12:16] = self.lo[0], self.hi[0], self.lo[1], self.hi[1]
-        else:
-            f = self.origin
-            smap[0] = 2.0
-            smap[7:12] = f[0], f[1], f[2], math.cos(f[2]), math.sin(f[2])
-            corners = poses_to(f, np.array([[self.lo[0], self.lo[1], 0.0], [self.hi[0], self.lo[1], 0.0],
-                                            [self.hi[0], self.hi[1], 0.0], [self.lo[0], self.hi[1], 0.0]]))
-            smap[12:16] = corners[:, 0].min(), corners[:, 0].max(), corners[:, 1].min(), corners[:, 1].max()
-        return u, smap
+            return smap
+        f = self.origin
+        smap[0] = 2.0
+        smap[7:12] = f[0], f[1], f[2], math.cos(f[2]), math.sin(f[2])
+        corners = poses_to(f, np.array([[self.lo[0], self.lo[1], 0.0], [self.hi[0], self.lo[1], 0.0],
+                                        [self.hi[0], self.hi[1], 0.0], [self.lo[0], self.hi[1], 0.0]]))
+        smap[12:16] = corners[:, 0].min(), corners[:, 0].max(), corners[:, 1].min(), corners[:, 1].max()
+        return smap
 
     def _redraw_outside_hull(self, rng: np.random.Generator, flat: np.ndarray) -> None:
         hull = shapely.Polygon(self.hull) if self.reach is None else self.reach
@@ -257,13 +260,8 @@ class SamplingRegion:
 
     def _box(self, u: np.ndarray) -> np.ndarray:
         """Box samples from uniform numbers ``u`` (..., 3) in [0, 1), mapped to the planning frame."""
-        lo = np.array([self.lo[0], self.lo[1], -math.pi])
-        hi = np.array([self.hi[0], self.hi[1], math.pi])
-        if self.origin is None:
-            return lo + (hi - lo) * u
-        f, flat = self.origin, np.ascontiguousarray(u.reshape(-1, 3))
-        out = _box_to_planning(flat, lo, hi, f[0], f[1], f[2], math.cos(f[2]), math.sin(f[2]))
-        return out.reshape(u.shape)
+        flat = np.ascontiguousarray(u.reshape(-1, 1, 3))
+        return _mapped_all(flat, self._sample_map()).reshape(u.shape)
 
     def _to_planning(self, box: np.ndarray) -> np.ndarray:
         """Poses (..., 3) of the box's frame in the planning frame."""
@@ -309,8 +307,9 @@ SAMPLE_MAP = 16
 
 @njit(cache=True, inline="always")
 def mapped_sample(samples: np.ndarray, it: int, m: int, smap: np.ndarray):
-    """Sample ``samples[it, m]`` in the planning frame, mapped as :meth:`SamplingRegion.draw`
-    would have mapped it (the same arithmetic as ``_box`` and :func:`_box_to_planning`)."""
+    """Sample ``samples[it, m]`` in the planning frame: as given (map kind 0), or uniform numbers
+    mapped into the box (1) and from the box's frame into the planning frame (2), the arithmetic
+    of ``poses_to``. :meth:`SamplingRegion.draw` maps with it too, so deferred samples are the same."""
     if smap[0] == 0.0:
         return samples[it, m, 0], samples[it, m, 1], samples[it, m, 2]
     bx = smap[1] + (smap[4] - smap[1]) * samples[it, m, 0]
@@ -325,16 +324,13 @@ def mapped_sample(samples: np.ndarray, it: int, m: int, smap: np.ndarray):
 
 
 @njit(cache=True)
-def _box_to_planning(u, lo, hi, fx: float, fy: float, fyaw: float, c: float, s: float) -> np.ndarray:
-    """``poses_to((fx, fy, fyaw), lo + (hi - lo) * u)`` in one pass, with the same arithmetic
-    (bit for bit): a batch of box samples is thousands of poses, most of them never used."""
-    out = np.empty_like(u)
-    for i in range(u.shape[0]):
-        dx = (lo[0] + (hi[0] - lo[0]) * u[i, 0]) - fx
-        dy = (lo[1] + (hi[1] - lo[1]) * u[i, 1]) - fy
-        out[i, 0] = c * dx + s * dy
-        out[i, 1] = -s * dx + c * dy
-        out[i, 2] = wrap((lo[2] + (hi[2] - lo[2]) * u[i, 2]) - fyaw)
+def _mapped_all(samples: np.ndarray, smap: np.ndarray) -> np.ndarray:
+    """Every sample of ``samples`` (N, K, 3) mapped by :func:`mapped_sample`, in one pass: a batch of
+    box samples is thousands of poses."""
+    out = np.empty_like(samples)
+    for i in range(samples.shape[0]):
+        for m in range(samples.shape[1]):
+            out[i, m, 0], out[i, m, 1], out[i, m, 2] = mapped_sample(samples, i, m, smap)
     return out
 
 

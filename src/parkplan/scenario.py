@@ -90,14 +90,8 @@ class Scenario:
         """
         out = replace(self, obstacles=(), **changes)
         moved = tuple(obstacles)
-        if moved:
-            arr = np.concatenate(moved)
-            sizes = np.array([len(p) for p in moved])
-            ends = np.cumsum(sizes)
-            prev = np.arange(len(arr)) - 1
-            prev[ends - sizes] = ends - 1  # each ring's first vertex follows its last
-            if np.all(arr == arr[prev], axis=1).any():  # rounding merged two vertices (far out)
-                moved = _polygons(moved)  # clean and check again
+        if moved and _repeats(np.concatenate(moved), [len(p) for p in moved]).any():
+            moved = _polygons(moved)  # rounding merged two vertices (far out): clean and check again
         object.__setattr__(out, "obstacles", moved)
         return out
 
@@ -214,11 +208,8 @@ def _polygons(values: Any) -> tuple[np.ndarray, ...]:
         return _one_by_one(values)
     arr = np.concatenate(values, axis=0, dtype=float)
     sizes = [len(v) for v in values]
-    ends = np.cumsum(sizes)
-    first = ends - sizes
-    prev = np.arange(len(arr)) - 1
-    prev[first] = ends - 1  # each ring's first vertex follows its last
-    keep = np.any(arr != arr[prev], axis=1)
+    first = np.cumsum(sizes) - sizes
+    keep = ~_repeats(arr, sizes)
     if not keep.all():
         sizes = np.add.reduceat(keep, first).tolist()
         arr = arr[keep]
@@ -228,6 +219,15 @@ def _polygons(values: Any) -> tuple[np.ndarray, ...]:
     if not shapely.is_simple(rings).all() or not (shapely.area(shapely.polygons(rings)) > 0).all():
         return _one_by_one(values)
     return tuple(np.split(arr, np.cumsum(sizes)[:-1]))
+
+
+def _repeats(arr: np.ndarray, sizes) -> np.ndarray:
+    """Which vertices of rings laid one after another (``sizes`` each) equal the one before them
+    in their ring (a ring's first vertex follows its last)."""
+    ends = np.cumsum(sizes)
+    prev = np.arange(len(arr)) - 1
+    prev[ends - np.asarray(sizes)] = ends - 1
+    return np.all(arr == arr[prev], axis=1)
 
 
 def _one_by_one(values: tuple) -> tuple[np.ndarray, ...]:

@@ -96,7 +96,7 @@ from numba import njit
 from parkplan.borrowed import borrowed
 from parkplan.collision import (
     CollisionModel,
-    _segment_hits_box,
+    edge_meets_rect,
     grown_travel,
     motion_exact,
     motion_free,
@@ -279,8 +279,8 @@ def _pack(poses, dirs, kappas, n_poses, nodes, n_nodes, chased):
             if use[i] and layer < n_nodes[i]:
                 order[n_order] = offsets[i] + nodes[first_node[i] + layer]
                 n_order += 1
-    return (line_poses, n_poses.astype(np.int64), line_dirs, line_kappas, cl, ci, cand, in_frames(cand, goal),
-            goal, order[:n_order].copy())  # fmt: skip
+    return (line_poses, n_poses, line_dirs, line_kappas, cl, ci, cand, in_frames(cand, goal), goal,
+            order[:n_order].copy())  # fmt: skip
 
 
 class PackedTree(NamedTuple):
@@ -361,8 +361,7 @@ def _clear_of(poses: np.ndarray, which: np.ndarray, poly: np.ndarray, rear: floa
             if (min(x0, x1) > cx + ex or min(y0, y1) > cy + ey
                     or max(x0, x1) < cx - ex or max(y0, y1) < cy - ey):  # fmt: skip
                 continue
-            ux, uy, vx, vy = x0 - cx, y0 - cy, x1 - cx, y1 - cy
-            if _segment_hits_box(c * ux + s * uy, -s * ux + c * uy, c * vx + s * vy, -s * vx + c * vy, a, b):
+            if edge_meets_rect(x0, y0, x1, y1, cx, cy, c, s, a, b):
                 hit = True
                 break
         if not hit and lo_x <= cx <= hi_x and lo_y <= cy <= hi_y:
