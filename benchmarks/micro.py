@@ -1,7 +1,9 @@
 """Micro-benchmarks of parkplan's hot functions: calls per second, warm (numba compiled).
 
 Run: ``python benchmarks/micro.py`` (prints one line per function). Inputs are seeded poses over
-the built-in perpendicular lot, so about a third of them are in collision; the checker lines build
+the built-in perpendicular lot, so about a third of them are in collision; "point_pursuit (scan)"
+starts from the free ones that cannot drive straight ahead, towards a pose 2 m ahead, so the best
+motion collides and the steering angles are scanned; the checker lines build
 the echelon lot's collision model as the planner (goal frame) and Hybrid A* (world frame) do.
 """
 
@@ -49,6 +51,16 @@ def _loop_pursuit(model, kappas, starts, targets):
     return n
 
 
+@njit(cache=True)
+def _straight_blocked(model, poses):
+    """Which poses cannot drive 0.1 m straight ahead: point pursuit towards a pose ahead of them
+    must then scan the steering angles for the nearest free ones."""
+    out = np.zeros(poses.shape[0], dtype=np.bool_)
+    for i in range(poses.shape[0]):
+        out[i] = not motion_free(model, poses[i, 0], poses[i, 1], poses[i, 2], 0.0, 0.1)
+    return out
+
+
 def _rate(fn, *args, calls: int, repeat: int = 3) -> float:
     fn(*args)  # compile / warm
     best = math.inf
@@ -70,10 +82,15 @@ def main() -> None:
     free = poses[checker.pose_free(poses)]
     kappas = motions(sc.vehicle, math.radians(1.0))
     targets = free[rng.permutation(len(free))]
+    pressed = free[_straight_blocked(model, free)]
+    ahead = pressed.copy()
+    ahead[:, 0] += 2 * np.cos(pressed[:, 2])
+    ahead[:, 1] += 2 * np.sin(pressed[:, 2])
     rates = {
         "pose_free": _rate(_loop_pose_free, model, poses, calls=n),
         "motion_free (free)": _rate(_loop_motion_free, model, free, 0.2, calls=len(free)),
         "point_pursuit": _rate(_loop_pursuit, model, kappas, free, targets, calls=len(free)),
+        "point_pursuit (scan)": _rate(_loop_pursuit, model, kappas, pressed, ahead, calls=len(pressed)),
     }
     for name, rate in rates.items():
         print(f"{name:20s} {rate:12,.0f} calls/s")

@@ -6,10 +6,12 @@ import math
 
 import numpy as np
 import pytest
+from numba import njit
 
 from parkplan.collision import CollisionChecker, motion_free
+from parkplan.lots import perpendicular_lot
 from parkplan.poses import pose_distance
-from parkplan.pursuit import motions, point_pursuit, pursue, steering_grid, within
+from parkplan.pursuit import first_free, motions, point_pursuit, pursue, steering_grid, within
 from parkplan.vehicle import Vehicle, arc_step
 
 VEHICLE = Vehicle()
@@ -179,3 +181,48 @@ def test_pursue_stops_when_blocked() -> None:
     assert 1 <= len(dirs) <= 10  # it drives up to the wall (0.5 m) and then finds no free motion ahead
     assert np.all(dirs == 1)
     assert CollisionChecker([wall], VEHICLE).pose_free(poses).all()
+
+
+# --- the angle scan's block test ----------------------------------------------------------------
+
+
+@njit
+def _free_angles(model, kappas, x, y, yaw, s):
+    """motion_free of every steering angle (compiled: boxing the model per call from Python is slow)."""
+    out = np.empty(kappas.shape[0], dtype=np.bool_)
+    for k in range(kappas.shape[0]):
+        out[k] = motion_free(model, x, y, yaw, kappas[k], s)
+    return out
+
+
+@pytest.mark.parametrize(
+    ("resolution_deg", "step", "margin"), [(1.0, 0.1, 0.0), (0.25, 0.1, 0.05), (3.0, 0.4, 0.0)]
+)
+def test_first_free_matches_angle_by_angle_scan(resolution_deg: float, step: float, margin: float) -> None:
+    """``first_free`` (which rules out blocks of angles with one rectangle test) gives the scan's
+    answer, one angle after another, from poses pressed against the parked cars and the bounds of
+    the built-in perpendicular lot, where long runs of angles collide."""
+    vehicle = Vehicle(step=step)
+    mo = motions(vehicle, math.radians(resolution_deg))
+    sc = perpendicular_lot()
+    model = CollisionChecker(sc.obstacles, vehicle, bounds=sc.bounds, margin=margin).model
+    rng = np.random.default_rng(7)
+    nk = len(mo.kappa)
+    checked = long_runs = 0
+    while checked < 1500:
+        pose = np.array([rng.uniform(-12.0, 12.0), rng.uniform(-1.0, 6.5), rng.uniform(-np.pi, np.pi)])
+        if not motion_free(model, *pose, 0.0, 1e-9):  # the start itself must be free
+            continue
+        s = step * rng.choice((-1, 1))
+        free = list(_free_angles(model, mo.kappa, *pose, s))
+        if all(free):
+            continue
+        k = int(rng.integers(0, nk))
+        for stop in (-1, nk):
+            inc = 1 if stop > k else -1
+            want = next((q for q in range(k, stop, inc) if free[q]), -1)
+            assert first_free(model, mo, *pose, s, k, stop) == want
+            run = (want - k) * inc if want >= 0 else (stop - k) * inc
+            long_runs += run >= 8
+            checked += 1
+    assert long_runs > 100  # the block test had whole blocks of colliding angles to rule out

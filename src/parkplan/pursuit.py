@@ -20,7 +20,7 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
-from parkplan.collision import CollisionModel, motion_free
+from parkplan.collision import CollisionModel, motion_free, motion_samples, rect_collides
 from parkplan.poses import angle_diff, compose, in_frame, pose_distance, wrap
 from parkplan.vehicle import Vehicle, arc_step
 
@@ -132,16 +132,8 @@ def resolve(
     if motion_free(model, x, y, yaw, kappas[best_k], s):
         ex, ey, eyaw = arc_step(x, y, yaw, kappas[best_k], s)
         return True, ex, ey, eyaw, best_dir, best_k
-    lo = -1
-    for k in range(best_k - 1, -1, -1):
-        if motion_free(model, x, y, yaw, kappas[k], s):
-            lo = k
-            break
-    hi = -1
-    for k in range(best_k + 1, nk):
-        if motion_free(model, x, y, yaw, kappas[k], s):
-            hi = k
-            break
+    lo = first_free(model, mo, x, y, yaw, s, best_k - 1, -1)
+    hi = first_free(model, mo, x, y, yaw, s, best_k + 1, nk)
     if lo < 0 and hi < 0:
         return False, x, y, yaw, best_dir, best_k
     if lo >= 0 and hi >= 0:
@@ -153,6 +145,51 @@ def resolve(
     k = lo if lo >= 0 else hi
     ex, ey, eyaw = arc_step(x, y, yaw, kappas[k], s)
     return True, ex, ey, eyaw, best_dir, k
+
+
+#: Steering angles :func:`first_free` rules out with one rectangle test where they all collide.
+BLOCK = 4
+
+
+@njit(cache=True)
+def first_free(model: CollisionModel, mo: Motions, x: float, y: float, yaw: float, s: float, k: int,
+               stop: int) -> int:  # fmt: skip
+    """The first steering index from ``k`` towards ``stop`` (exclusive) whose motion of arc length
+    ``s`` is free, as :func:`~parkplan.collision.motion_free` answers it; -1 if none is.
+
+    The same answer as testing the angles one by one, found faster where many collide: a block of
+    up to ``BLOCK`` neighbouring angles ends at nearly the same pose, so where one rectangle lies
+    inside every one of their end rectangles and collides, every motion of the block collides
+    (its end test fails; the quick accept cannot pass either, since it proves the end free). That
+    rectangle is the middle angle's end rectangle, grown by the block's least growth (the exact
+    test's, :func:`~parkplan.collision.motion_samples`) and shrunk by ``delta``: how far any of its
+    points moves when the middle end is carried onto another angle's end (axle displacement plus
+    heading change times the farthest corner's distance), plus 1e-9 m against rounding.
+    """
+    inc = 1 if stop > k else -1
+    body = model.body
+    while k != stop:
+        last = k + inc * (BLOCK - 1)
+        last = min(last, stop - 1) if inc > 0 else max(last, stop + 1)
+        if abs(last - k) >= 2:
+            mid = (k + last) // 2
+            cx, cy, cyaw = arc_step(x, y, yaw, mo.kappa[mid], s)
+            g = np.inf
+            for q in range(min(k, last), max(k, last) + 1):
+                g = min(g, motion_samples(model, mo.kappa[q], s)[2])
+            rho = math.hypot(max(body[0], body[1]) + g, body[2] + g)
+            delta = 0.0
+            for q in range(min(k, last), max(k, last) + 1):
+                ex, ey, eyaw = arc_step(x, y, yaw, mo.kappa[q], s)
+                delta = max(delta, math.hypot(ex - cx, ey - cy) + abs(angle_diff(eyaw, cyaw)) * rho)
+            if rect_collides(model, cx, cy, cyaw, g - delta - 1e-9):
+                k = last + inc
+                continue
+        for q in range(k, last + inc, inc):
+            if motion_free(model, x, y, yaw, mo.kappa[q], s):
+                return q
+        k = last + inc
+    return -1
 
 
 @njit(cache=True)
