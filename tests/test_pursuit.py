@@ -196,7 +196,8 @@ def _free_angles(model, kappas, x, y, yaw, s):
 
 
 @pytest.mark.parametrize(
-    ("resolution_deg", "step", "margin"), [(1.0, 0.1, 0.0), (0.25, 0.1, 0.05), (3.0, 0.4, 0.0)]
+    ("resolution_deg", "step", "margin"),
+    [(1.0, 0.1, 0.0), (0.25, 0.1, 0.05), (3.0, 0.4, 0.0), (2.0, 2.5, 0.0)],
 )
 def test_first_free_matches_angle_by_angle_scan(resolution_deg: float, step: float, margin: float) -> None:
     """``first_free`` (which rules out blocks of angles with one rectangle test) gives the scan's

@@ -10,6 +10,10 @@ angle in that direction is free, the pursuit fails and the caller adds nothing.
 
 The steering grid is a choice (the paper does not give one): 1 deg by default
 (``PlannerSettings.steer_resolution``). Angles are stored as curvatures kappa = tan(phi) / L.
+
+The scans for phi_s and phi_l (:func:`first_free`) give the answer of testing one angle after
+another, but rule out a block of neighbouring angles that all collide with one rectangle test;
+against a parked car most of a scan is such blocks (``benchmarks/micro.py``, "point_pursuit (scan)").
 """
 
 from __future__ import annotations
@@ -164,7 +168,8 @@ def first_free(model: CollisionModel, mo: Motions, x: float, y: float, yaw: floa
     rectangle is the middle angle's end rectangle, grown by the block's least growth (the exact
     test's, :func:`~parkplan.collision.motion_samples`) and shrunk by ``delta``: how far any of its
     points moves when the middle end is carried onto another angle's end (axle displacement plus
-    heading change times the farthest corner's distance), plus 1e-9 m against rounding.
+    heading change times the farthest corner's distance), plus 1e-9 m against rounding. Where
+    that shrinks the rectangle to nothing (very long steps) the angles are tested one by one.
     """
     inc = 1 if stop > k else -1
     body = model.body
@@ -182,7 +187,9 @@ def first_free(model: CollisionModel, mo: Motions, x: float, y: float, yaw: floa
             for q in range(min(k, last), max(k, last) + 1):
                 ex, ey, eyaw = arc_step(x, y, yaw, mo.kappa[q], s)
                 delta = max(delta, math.hypot(ex - cx, ey - cy) + abs(angle_diff(eyaw, cyaw)) * rho)
-            if rect_collides(model, cx, cy, cyaw, g - delta - 1e-9):
+            shrunk = g - delta - 1e-9
+            empty = body[2] + shrunk <= 0.0 or body[0] + body[1] + 2.0 * shrunk <= 0.0
+            if not empty and rect_collides(model, cx, cy, cyaw, shrunk):
                 k = last + inc
                 continue
         for q in range(k, last + inc, inc):
