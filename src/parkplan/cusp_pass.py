@@ -269,12 +269,15 @@ def _best_chain(
             prev = d[a - 1] if a > 0 else before
             c_a = _changes(d[:a], before, 0) if a > 0 else 0
             left = allowance - a - cusp_steps * c_a
-            words = _rs_references(mo, p[a], pa.target, prev, after, left, cusp_steps)
-            for w in range(len(words)):
-                ref_p, ref_d = words[w]
-                if c_a + _changes(ref_d, prev, after) >= best_t:
+            kinds, lens, npieces, words, counts, word_changes = _rs_references(
+                mo, p[a], pa.target, prev, after, left, cusp_steps
+            )
+            for w in range(words.shape[0]):
+                if c_a + word_changes[w] >= best_t:
                     break
-                if not _spot_free(model, ref_p):
+                ref_p, ref_d, free = _reference(model, mo, p[a], kinds[words[w]], lens[words[w]],
+                                                npieces[words[w]], counts[w])  # fmt: skip
+                if not free:
                     continue
                 k2, t2, n2, p2, d2, ks2, _ = _chain(model, mo, pa, p[a], pos, prev, ref_d[0], False, left,
                                                     cusp_steps, best_t - c_a, ref_p, ref_d, work,
@@ -289,17 +292,6 @@ def _best_chain(
 
 
 @njit(cache=True)
-def _spot_free(model: CollisionModel, ref_poses: np.ndarray) -> bool:
-    """Is the body free at every ``RS_SPOT``-th reference pose and the last? (A cheap first test.)"""
-    n = ref_poses.shape[0]
-    for i in range(RS_SPOT - 1, n + RS_SPOT - 1, RS_SPOT):
-        q = min(i, n - 1)
-        if not pose_free(model, ref_poses[q, 0], ref_poses[q, 1], ref_poses[q, 2]):
-            return False
-    return True
-
-
-@njit(cache=True)
 def _rs_references(
     mo: Motions,
     start: np.ndarray,
@@ -311,10 +303,10 @@ def _rs_references(
 ):
     """The best ``RS_TRY`` Reeds-Shepp words from ``start`` to ``target`` as references for :func:`_chain`.
 
-    A word at the minimum turning radius becomes one reference pose per motion (each piece cut into
-    whole motions, so its motions are slightly shorter or longer than a step; the chain only
-    pursues them) and the direction of each. Words that would exceed the allowance are left out;
-    the rest are ordered by direction changes (with ``before`` and ``after``), then length.
+    Words that would exceed the allowance are left out; the rest are ordered by direction changes
+    (with ``before`` and ``after``), then by motions. Returns the words (``rs_words``: kinds,
+    lengths, pieces), the chosen ones' indices, their motions and their direction changes; a
+    reference's poses are made by :func:`_reference` only if the chain gets as far as it.
     """
     kmax = largest_curvature(mo)
     kinds, lens, npieces = rs_words(start[0], start[1], start[2], target[0], target[1], target[2], 1.0 / kmax)
@@ -332,27 +324,45 @@ def _rs_references(
         changes += after != 0 and last != after
         if 0 < count <= allowance - cusp_steps * changes:
             keys[w] = changes * 1e6 + count
-    out = []
-    for w in np.argsort(keys, kind="mergesort")[:RS_TRY]:
-        if keys[w] == np.inf:
-            break
-        count = int(keys[w] % 1e6 + 0.5)
-        ref_p = np.empty((count, 3))
-        ref_d = np.empty(count, dtype=np.int64)
-        x, y, yaw = start[0], start[1], start[2]
-        i = 0
-        for q in range(npieces[w]):
-            length = lens[w, q]
-            if abs(length) <= TINY_PIECE:
-                continue
-            n = max(1, int(round(abs(length) / mo.step)))
-            for _ in range(n):
-                x, y, yaw = arc_step(x, y, yaw, kinds[w, q] * kmax, length / n)
-                ref_p[i, 0], ref_p[i, 1], ref_p[i, 2] = x, y, yaw
-                ref_d[i] = 1 if length > 0 else -1
-                i += 1
-        out.append((ref_p, ref_d))
-    return out
+    order = np.argsort(keys, kind="mergesort")[:RS_TRY]
+    n = 0
+    while n < order.shape[0] and keys[order[n]] < np.inf:
+        n += 1
+    chosen = order[:n].copy()
+    counts = np.empty(n, dtype=np.int64)
+    changes_of = np.empty(n, dtype=np.int64)
+    for i in range(n):
+        counts[i] = int(keys[chosen[i]] % 1e6 + 0.5)
+        changes_of[i] = int(keys[chosen[i]] // 1e6 + 0.5)
+    return kinds, lens, npieces, chosen, counts, changes_of
+
+
+@njit(cache=True)
+def _reference(model: CollisionModel, mo: Motions, start: np.ndarray, kinds: np.ndarray, lens: np.ndarray,
+               npieces: int, count: int):  # fmt: skip
+    """One Reeds-Shepp word at the minimum turning radius as a reference for :func:`_chain`: one
+    pose per motion (each piece cut into whole motions, so its motions are slightly shorter or
+    longer than a step; the chain only pursues them) and the direction of each, and whether the
+    body is free at every ``RS_SPOT``-th pose and the last (a cheap first test; the poses are made
+    only up to the first that is not)."""
+    kmax = largest_curvature(mo)
+    ref_p = np.empty((count, 3))
+    ref_d = np.empty(count, dtype=np.int64)
+    x, y, yaw = start[0], start[1], start[2]
+    i = 0
+    for q in range(npieces):
+        length = lens[q]
+        if abs(length) <= TINY_PIECE:
+            continue
+        n = max(1, int(round(abs(length) / mo.step)))
+        for _ in range(n):
+            x, y, yaw = arc_step(x, y, yaw, kinds[q] * kmax, length / n)
+            ref_p[i, 0], ref_p[i, 1], ref_p[i, 2] = x, y, yaw
+            ref_d[i] = 1 if length > 0 else -1
+            if (i % RS_SPOT == RS_SPOT - 1 or i == count - 1) and not pose_free(model, x, y, yaw):
+                return ref_p[: i + 1], ref_d[: i + 1], False
+            i += 1
+    return ref_p, ref_d, True
 
 
 @njit(cache=True)
