@@ -12,6 +12,7 @@ import numpy as np
 import pytest
 
 from parkplan.collision import motion_free
+from parkplan.cusp_pass import _arrival, _next_arrival, path_for
 from parkplan.lots import builtin_scenario
 from parkplan.planner import ParkingPlanner, PlannerSettings
 from parkplan.poses import angle_diff
@@ -125,3 +126,28 @@ def test_deterministic():
     np.testing.assert_array_equal(a.path.poses, b.path.poses)
     np.testing.assert_array_equal(a.path.directions, b.path.directions)
     assert math.isfinite(a.path.length)
+
+
+def test_cusp_pass_arrival_search_matches_pose_by_pose_scan(planned):
+    """The cusp pass looks for arrival poses block by block (``cusp_pass._next_arrival``); it must
+    find the first pose the pose-by-pose test accepts, from near and far, on every planned path."""
+    scenario, planner, runs = planned
+    s = planner.settings
+    rng = np.random.default_rng(3)
+    found = 0
+    for result in runs.values():
+        raw = result.unsmoothed
+        n_rrt = int(np.sum(raw.source == SOURCE_RRT))
+        kap = _kappa(raw, scenario.vehicle.wheelbase)
+        pa = path_for(raw.poses, raw.directions, kap, n_rrt, planner.local.goal, s.goal_tolerance_xy,
+                      s.goal_tolerance_yaw)  # fmt: skip
+        for _ in range(400):
+            k = int(rng.integers(0, n_rrt + 1))
+            scale = 10.0 ** rng.uniform(-3, 0.5)  # 1 mm to 3 m off the path
+            x, y = raw.poses[k, :2] + rng.normal(0.0, scale, 2)
+            yaw = math.remainder(raw.poses[k, 2] + rng.normal(0.0, 0.01), 2 * math.pi)
+            q0 = int(rng.integers(0, n_rrt + 1))
+            want = next((q for q in range(q0, n_rrt + 1) if _arrival(pa, x, y, yaw, q)), n_rrt + 1)
+            assert _next_arrival(pa, x, y, yaw, q0) == want
+            found += want <= n_rrt
+    assert found > 50  # arrivals were there to be found, not only misses

@@ -56,6 +56,8 @@ RS_SPOT = 5
 RS_OFF = 0.25
 #: The cusp pass simulates at most this many chain motions per motion of the raw RRT part.
 WORK_PER_MOTION = 100
+#: Consecutive path poses whose arrival test one disc test can rule out (:func:`_next_arrival`).
+ARRIVAL_BLOCK = 16
 
 
 @njit(cache=True)
@@ -117,6 +119,7 @@ class _Path(NamedTuple):
     reach_xy: float  # a pose q can arrive at pose k only within reach_xy + reach_yaw * lever[k] ...
     reach_yaw: float  # ... and reach_yaw of it
     target: np.ndarray  # where the chains head: the junction pose that makes the path end at the goal
+    blocks: np.ndarray  # arrival_blocks of the poses: per block a disc holding them and their largest reach
 
 
 @njit(cache=True)
@@ -135,6 +138,48 @@ def _arrival(pa: _Path, x: float, y: float, yaw: float, k: int) -> bool:
         return False
     fx, fy, fyaw = compose(x, y, yaw, pa.rels[k, 0], pa.rels[k, 1], pa.rels[k, 2])
     return within(fx, fy, fyaw, pa.goal[0], pa.goal[1], pa.goal[2], pa.tol_xy, pa.tol_yaw)
+
+
+@njit(cache=True, inline="always")
+def _next_arrival(pa: _Path, x: float, y: float, yaw: float, q: int) -> int:
+    """The first pose k >= q, up to ``n_smooth``, at which :func:`_arrival` holds (n_smooth + 1 if
+    none): the same answer as testing every pose, but a block of ``ARRIVAL_BLOCK`` poses whose
+    bounding disc lies farther from (x, y) than any of their reach is passed over in one test
+    (``_Path.blocks``; 1e-9 m spare against rounding)."""
+    n_s = pa.n_smooth
+    while q <= n_s:
+        b = q // ARRIVAL_BLOCK
+        lim = pa.blocks[b, 2] + pa.blocks[b, 3] + 1e-9
+        if (x - pa.blocks[b, 0]) ** 2 + (y - pa.blocks[b, 1]) ** 2 > lim * lim:
+            q = (b + 1) * ARRIVAL_BLOCK
+            continue
+        end = min((b + 1) * ARRIVAL_BLOCK, n_s + 1)
+        while q < end:
+            if _arrival(pa, x, y, yaw, q):
+                return q
+            q += 1
+    return n_s + 1
+
+
+@njit(cache=True)
+def arrival_blocks(poses: np.ndarray, lever: np.ndarray, reach_xy: float, reach_yaw: float) -> np.ndarray:
+    """Per block of ``ARRIVAL_BLOCK`` consecutive poses: the centre (x, y) and radius of a disc
+    holding their positions, and the largest arrival reach ``reach_xy + reach_yaw * lever`` among
+    them (:func:`_next_arrival`)."""
+    n = poses.shape[0]
+    nb = (n + ARRIVAL_BLOCK - 1) // ARRIVAL_BLOCK
+    out = np.zeros((nb, 4))
+    for b in range(nb):
+        lo, hi = b * ARRIVAL_BLOCK, min((b + 1) * ARRIVAL_BLOCK, n)
+        x0, x1 = poses[lo:hi, 0].min(), poses[lo:hi, 0].max()
+        y0, y1 = poses[lo:hi, 1].min(), poses[lo:hi, 1].max()
+        cx, cy = 0.5 * (x0 + x1), 0.5 * (y0 + y1)
+        rad, reach = 0.0, 0.0
+        for k in range(lo, hi):
+            rad = max(rad, math.hypot(poses[k, 0] - cx, poses[k, 1] - cy))
+            reach = max(reach, reach_xy + reach_yaw * lever[k])
+        out[b, 0], out[b, 1], out[b, 2], out[b, 3] = cx, cy, rad, reach
+    return out
 
 
 @njit(cache=True)
@@ -214,9 +259,11 @@ def _chain(
         dirs[i] = d
         ks[i] = k
         n_run = i + 1
-        for q in range(pos + 1, n_s + 1):
-            if not _arrival(pa, x, y, yaw, q):
-                continue
+        q = pos
+        while True:
+            q = _next_arrival(pa, x, y, yaw, q + 1)
+            if q > n_s:
+                break
             da = _dir_at(pa, q)
             t = changes + (da != 0 and da != d) + pa.suffix[q]
             length = i + 1 + n_s - q
@@ -481,13 +528,22 @@ def cusp_pass(model, mo, poses, directions, curvatures, n_smooth, goal, tol_xy, 
         guide_poses, guide_dirs = np.empty((0, 3)), np.empty(0, dtype=np.int64)
     if len(guide_poses) != len(guide_dirs):
         raise ValueError(f"guide: {len(guide_poses)} poses but {len(guide_dirs)} directions")
-    rels = rest_transforms(poses)
-    end = poses[-1]
-    reach_yaw = tol_yaw + abs(float(angle_diff(end[2], goal[2])))
-    pa = _Path(poses, directions, curvatures, rels, np.hypot(rels[:, 0], rels[:, 1]),
-               suffix_changes(directions, n_smooth), int(n_smooth), goal, float(tol_xy), float(tol_yaw),
-               float(tol_xy + math.hypot(end[0] - goal[0], end[1] - goal[1])), float(reach_yaw),
-               np.array(compose(*goal, *inverse(*rels[n_smooth]))))
+    pa = path_for(poses, directions, curvatures, n_smooth, goal, tol_xy, tol_yaw)
     return _cusp_kernel(model, mo, pa, int(n_raw), int(c_raw), int(cusp_steps),
                         np.ascontiguousarray(guide_poses, dtype=float),
                         np.ascontiguousarray(guide_dirs, dtype=np.int64), int(guide_at))  # fmt: skip
+
+
+def path_for(poses: np.ndarray, directions: np.ndarray, curvatures: np.ndarray, n_smooth: int,
+             goal: np.ndarray, tol_xy: float, tol_yaw: float) -> _Path:  # fmt: skip
+    """The :class:`_Path` the cusp pass works on: the path, its first ``n_smooth`` motions to improve."""
+    rels = rest_transforms(poses)
+    end = poses[-1]
+    reach_yaw = tol_yaw + abs(float(angle_diff(end[2], goal[2])))
+    lever = np.hypot(rels[:, 0], rels[:, 1])
+    reach_xy = float(tol_xy + math.hypot(end[0] - goal[0], end[1] - goal[1]))
+    pa = _Path(poses, directions, curvatures, rels, lever, suffix_changes(directions, n_smooth),
+               int(n_smooth), goal, float(tol_xy), float(tol_yaw), reach_xy, float(reach_yaw),
+               np.array(compose(*goal, *inverse(*rels[n_smooth]))),
+               arrival_blocks(poses, lever, reach_xy, float(reach_yaw)))  # fmt: skip
+    return pa
