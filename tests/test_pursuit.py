@@ -227,3 +227,35 @@ def test_first_free_matches_angle_by_angle_scan(resolution_deg: float, step: flo
             long_runs += run >= 8
             checked += 1
     assert long_runs > 100  # the block test had whole blocks of colliding angles to rule out
+
+
+def test_first_free_matches_the_scan_where_long_steps_shrink_the_block_test_to_nothing() -> None:
+    """With 4 m steps and a 7 deg grid the ends of a block of angles differ by more than the body's
+    half width, so the block test has no rectangle left to test; ``first_free`` must then test the
+    angles one by one. A small post at or near the body's centre at one angle's end makes some
+    angles collide."""
+    vehicle = Vehicle(step=4.0)
+    mo = motions(vehicle, math.radians(7.0))
+    nk = len(mo.kappa)
+    centre = 0.5 * vehicle.length - vehicle.rear_overhang  # ahead of the rear axle [m]
+    rng = np.random.default_rng(11)
+    mixed = 0
+    for trial in range(300):
+        yaw = rng.uniform(-np.pi, np.pi)
+        s = 4.0 * rng.choice((-1, 1))
+        k = int(rng.integers(0, nk))
+        ex, ey, eyaw = arc_step(0.0, 0.0, yaw, mo.kappa[k], s)
+        spread = 0.05 if trial % 2 else 1.5
+        px, py = np.array([ex, ey]) + centre * np.array([math.cos(eyaw), math.sin(eyaw)])
+        px, py = np.array([px, py]) + rng.uniform(-spread, spread, 2)
+        h = rng.choice((0.02, 0.1))
+        post = np.array([[px - h, py - h], [px + h, py - h], [px + h, py + h], [px - h, py + h]])
+        model = CollisionChecker([post], vehicle, clearance=False).model
+        free = list(_free_angles(model, mo.kappa, 0.0, 0.0, yaw, s))
+        mixed += 0 < sum(free) < nk
+        for start in range(nk):
+            for stop in (-1, nk):
+                inc = 1 if stop > start else -1
+                want = next((q for q in range(start, stop, inc) if free[q]), -1)
+                assert first_free(model, mo, 0.0, 0.0, yaw, s, start, stop) == want
+    assert mixed > 50
