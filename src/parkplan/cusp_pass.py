@@ -542,8 +542,7 @@ def path_for(poses: np.ndarray, directions: np.ndarray, curvatures: np.ndarray, 
     reach_yaw = tol_yaw + abs(float(angle_diff(end[2], goal[2])))
     lever = np.hypot(rels[:, 0], rels[:, 1])
     reach_xy = float(tol_xy + math.hypot(end[0] - goal[0], end[1] - goal[1]))
-    pa = _Path(poses, directions, curvatures, rels, lever, suffix_changes(directions, n_smooth),
-               int(n_smooth), goal, float(tol_xy), float(tol_yaw), reach_xy, float(reach_yaw),
-               np.array(compose(*goal, *inverse(*rels[n_smooth]))),
-               arrival_blocks(poses, lever, reach_xy, float(reach_yaw)))  # fmt: skip
-    return pa
+    return _Path(poses, directions, curvatures, rels, lever, suffix_changes(directions, n_smooth),
+                 int(n_smooth), goal, float(tol_xy), float(tol_yaw), reach_xy, float(reach_yaw),
+                 np.array(compose(*goal, *inverse(*rels[n_smooth]))),
+                 arrival_blocks(poses, lever, reach_xy, float(reach_yaw)))  # fmt: skip
