@@ -15,6 +15,7 @@ from pathlib import Path
 import click
 import numpy as np
 
+from parkplan.world.result import SOURCE_RRT, SOURCE_SHORTCUT, SOURCE_TREE
 from parkplan.world.scenario import SLOT_KINDS, Scenario, ScenarioError
 from parkplan.world.sources import load_source
 
@@ -175,6 +176,8 @@ def main() -> None:
               help="Clearance [m] the body keeps from every obstacle (default 0); the verifier checks it.")
 @click.option("--no-repair", is_flag=True, default=False,
               help="Leave out the cusp repair (ours: a Hybrid A* route where the RRT part shuffles).")
+@click.option("--no-shortcut", is_flag=True, default=False,
+              help="Leave out the Reeds-Shepp shortcuts after smoothing (the paper's pipeline alone).")
 @click.option("--max-speed", type=float, default=None,
               help="Speed limit of the trajectory [m/s] (default 2.5).")
 @click.option("--max-accel", type=float, default=None, help="Acceleration limit [m/s^2] (default 1.0).")
@@ -188,8 +191,8 @@ def main() -> None:
               help="Time the path with 0.6 of the speed, acceleration and steering-rate limits.")
 @click.option("--no-trajectory", is_flag=True, default=False, help="Leave out the trajectory stage.")
 def plan(target, method, stop, seed, max_steps, time_limit, fmt, vehicle, max_steer_deg, slot, out,
-         plot, safety_margin, no_repair, max_speed, max_accel, max_steer_rate, tpcap_csv, profile,
-         comfort, no_trajectory) -> None:
+         plot, safety_margin, no_repair, no_shortcut, max_speed, max_accel, max_steer_rate, tpcap_csv,
+         profile, comfort, no_trajectory) -> None:
     """Plan, verify and summarise: TARGET is perpendicular, parallel, echelon, a scenario file
     (.json) or a TPCAP case (.csv, read with the TPCAP car)."""
     from dataclasses import replace
@@ -197,6 +200,7 @@ def plan(target, method, stop, seed, max_steps, time_limit, fmt, vehicle, max_st
     from parkplan.planning.cusp_repair import RepairSettings
     from parkplan.planning.planner import PlannerSettings, warm_up
     from parkplan.planning.planner import plan as run_plan
+    from parkplan.planning.shortcut import ShortcutSettings
     from parkplan.trajectory.stage import TrajectorySettings
     from parkplan.verify import verify_result, verify_trajectory
 
@@ -226,6 +230,8 @@ def plan(target, method, stop, seed, max_steps, time_limit, fmt, vehicle, max_st
         kw["time_limit_s"] = time_limit
     if no_repair:
         kw["repair"] = RepairSettings(enabled=False)
+    if no_shortcut:
+        kw["shortcut"] = ShortcutSettings(enabled=False)
     if safety_margin is not None:
         kw["safety_margin"] = safety_margin
     if no_trajectory or comfort:
@@ -293,10 +299,14 @@ def _summary(scenario: Scenario, result, check, load_s: float | None = None) -> 
                    f"kernels{hint}")
     if result.path is not None:
         p = result.path
-        rrt = int((p.source == 0).sum())
-        tail = "" if point else f" + {p.n_steps - rrt} target tree"
-        click.echo(f"path       {p.length:.2f} m, {p.n_steps} steps ({rrt} RRT{tail}), {p.cusps_text}, "
+        parts = f"{int((p.source == SOURCE_RRT).sum())} RRT"
+        if not point:
+            cut, tree = int((p.source == SOURCE_SHORTCUT).sum()), int((p.source == SOURCE_TREE).sum())
+            parts += (f" + {cut} shortcut" if cut else "") + f" + {tree} target tree"
+        click.echo(f"path       {p.length:.2f} m, {p.n_steps} steps ({parts}), {p.cusps_text}, "
                    f"max steering change {p.max_steer_change:.3f} rad")
+        if st.shortcut_from is not None or st.shortcut_tightened:
+            click.echo(f"shortcut   {_shortcut_text(st)}")
         if st.track_motions > 0:  # planning.tracking: the RRT part ends with motions along a tree line
             click.echo(f"join       the RRT part ends with {st.track_motions} motions tracked along a "
                        "target-tree line (the tracking join), then the line's rest")
@@ -324,6 +334,17 @@ def _trajectory_summary(result, check) -> None:
     click.echo(f"           verifier {verdict} (samples at most {gap:.2f} s apart, "
                f"largest gap to its own integration {check.max_pose_error:.1e} m), stage "
                f"{1e3 * result.stats.trajectory_time_s:.1f} ms")  # fmt: skip
+
+
+def _shortcut_text(st) -> str:
+    """What the Reeds-Shepp shortcuts (planning/shortcut.py) did, for the summary."""
+    done = []
+    if st.shortcut_from is not None:
+        where = "the start" if st.shortcut_from == 0 else f"pose {st.shortcut_from}"
+        done.append(f"from {where} into the target tree")
+    if st.shortcut_tightened:
+        done.append(f"{st.shortcut_tightened} stretch{'es' if st.shortcut_tightened > 1 else ''} tightened")
+    return "; ".join(done) + f" (path cost {st.path_cost:.0f}, {1e3 * st.shortcut_time_s:.1f} ms)"
 
 
 def _repair_text(st) -> str:

@@ -95,9 +95,14 @@ def test_quality_columns_of_successful_trials(bench_dir):
         assert r["path_length_m"] == pytest.approx(result.path.length)
     q = next(c for c in report.summary["cells"] if c["method"] == "model")["quality"]
     assert sum(q["cusps_in_slot_counts"].values()) == 2
-    mean_before = np.mean([r["rrt_mean_abs_steer_change_before"] for r in model])
-    mean_after = np.mean([r["rrt_mean_abs_steer_change_after"] for r in model])
-    assert q["smoothing_reduction_pct"] == pytest.approx(100.0 * (1.0 - mean_after / mean_before))
+    # Trials whose RRT part a shortcut replaced whole have no "after" and are left out of the reduction.
+    pairs = [(r["rrt_mean_abs_steer_change_before"], r["rrt_mean_abs_steer_change_after"]) for r in model
+             if r["rrt_mean_abs_steer_change_before"] and r["rrt_mean_abs_steer_change_after"] is not None]
+    if pairs:
+        mean_before, mean_after = np.mean(pairs, axis=0)
+        assert q["smoothing_reduction_pct"] == pytest.approx(100.0 * (1.0 - mean_after / mean_before))
+    else:
+        assert q["smoothing_reduction_pct"] is None
 
 
 def test_summary_md_has_table1_with_paper_beside_ours(bench_dir):

@@ -11,6 +11,7 @@ from parkplan.geometry.replay import replay, rest_free
 from parkplan.geometry.vehicle import arc_step
 from parkplan.planning.planner import ParkingPlanner, PlannerSettings
 from parkplan.world.lots import builtin_scenario
+from tests.shared import NO_SHORTCUT
 
 
 def _brute_free(model, start, dirs, kap, step) -> bool:
@@ -20,7 +21,8 @@ def _brute_free(model, start, dirs, kap, step) -> bool:
 
 @pytest.fixture(scope="module", params=["parallel", "perpendicular"])
 def raw_path(request):
-    planner = ParkingPlanner(builtin_scenario(request.param), PlannerSettings(stop="early", smooth=False))
+    raw = PlannerSettings(stop="early", smooth=False, shortcut=NO_SHORTCUT)
+    planner = ParkingPlanner(builtin_scenario(request.param), raw)
     path = planner.plan_local(0).path
     v = planner.local.vehicle
     kap = np.tan(path.steering) / v.wheelbase

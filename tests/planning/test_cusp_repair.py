@@ -21,6 +21,9 @@ from parkplan.planning.planner import ParkingPlanner, PlannerSettings
 from parkplan.planning.smoothing import SmoothingSettings
 from parkplan.verify import verify_result
 from parkplan.world.lots import builtin_scenario, perpendicular_lot
+from tests.shared import NO_SHORTCUT
+
+NO_REPAIR = RepairSettings(enabled=False)
 
 BOX = np.array([[-3.0, 2.5], [-1.0, 2.5], [-1.0, 4.5], [-3.0, 4.5]])
 SEEDS = range(4)
@@ -38,8 +41,8 @@ def _plans(scenario, settings):
 
 
 def test_the_guide_removes_the_shuffle_and_every_path_verifies(boxed):
-    plain = _plans(boxed, PlannerSettings(stop="early", repair=RepairSettings(enabled=False)))
-    fixed = _plans(boxed, PlannerSettings(stop="early"))
+    plain = _plans(boxed, PlannerSettings(stop="early", shortcut=NO_SHORTCUT, repair=NO_REPAIR))
+    fixed = _plans(boxed, PlannerSettings(stop="early", shortcut=NO_SHORTCUT))
     for p, f in zip(plain, fixed, strict=True):
         assert p.success and f.success
         assert verify_result(boxed, f).ok
@@ -56,14 +59,14 @@ def test_the_guide_removes_the_shuffle_and_every_path_verifies(boxed):
 
 
 def test_same_seed_same_repaired_path(boxed):
-    a, b = (_plans(boxed, PlannerSettings(stop="early"))[1] for _ in range(2))
+    a, b = (_plans(boxed, PlannerSettings(stop="early", shortcut=NO_SHORTCUT))[1] for _ in range(2))
     assert a.stats.repair == RepairReport("guided", 9, 2)
     np.testing.assert_array_equal(a.path.poses, b.path.poses)
 
 
 def test_the_repaired_path_ends_on_the_unchanged_target_tree_part(boxed):
-    r = _plans(boxed, PlannerSettings(stop="early"))[1]
-    plain = _plans(boxed, PlannerSettings(stop="early", repair=RepairSettings(enabled=False)))[1]
+    r = _plans(boxed, PlannerSettings(stop="early", shortcut=NO_SHORTCUT))[1]
+    plain = _plans(boxed, PlannerSettings(stop="early", shortcut=NO_SHORTCUT, repair=NO_REPAIR))[1]
     assert r.stats.repair.outcome == "guided"
     tree, tree0 = r.path.source != 0, plain.path.source != 0
     # The same target-tree motions (the line the RRT joined), only moved with the new RRT part.
@@ -76,7 +79,7 @@ def test_the_repaired_path_ends_on_the_unchanged_target_tree_part(boxed):
 
 @pytest.mark.parametrize("name", ["perpendicular", "parallel", "echelon"])
 def test_never_runs_on_the_built_in_lots(name):
-    planner = ParkingPlanner(builtin_scenario(name), PlannerSettings(stop="early"))
+    planner = ParkingPlanner(builtin_scenario(name), PlannerSettings(stop="early", shortcut=NO_SHORTCUT))
     assert all(planner.plan(seed).stats.repair is None for seed in range(5))
 
 
@@ -84,7 +87,7 @@ def test_only_the_model_based_method_is_repaired(monkeypatch):
     # Pretend every path shuffles: the model-based plan is then repaired, basic RRT's never.
     monkeypatch.setattr(cusp_repair, "needed", lambda *a: True)
     lot = perpendicular_lot()
-    model = ParkingPlanner(lot, PlannerSettings(stop="early")).plan(0)
+    model = ParkingPlanner(lot, PlannerSettings(stop="early", shortcut=NO_SHORTCUT)).plan(0)
     assert model.success and model.stats.repair is not None
     rrt = ParkingPlanner(lot, PlannerSettings(method="rrt", stop="early", max_steps=20_000)).plan(0)
     assert rrt.success and rrt.stats.repair is None  # seed 0 reaches the goal in 8913 steps

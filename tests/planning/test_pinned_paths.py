@@ -19,6 +19,7 @@ import pytest
 
 from parkplan.planning.planner import PlannerSettings, plan
 from parkplan.world.lots import builtin_scenario
+from tests.shared import NO_SHORTCUT
 
 PINNED = [
     # scenario, stop rule, seed, RRT steps, raw path steps, raw pose sum, smoothed steps, smoothed pose sum,
@@ -45,7 +46,7 @@ COLUMNS = ("name", "stop", "seed", "steps", "raw_n", "raw_sum", "n_steps", "pose
 
 @pytest.mark.parametrize(COLUMNS, PINNED)
 def test_pinned_path(name, stop, seed, steps, raw_n, raw_sum, n_steps, pose_sum, track):
-    settings = PlannerSettings(stop=stop) if track else PlannerSettings(stop=stop, track_motions=0)
+    settings = PlannerSettings(stop=stop, shortcut=NO_SHORTCUT, track_motions=60 if track else 0)
     r = plan(builtin_scenario(name), settings, seed=seed)
     assert r.success
     assert r.stats.rrt_steps == steps

@@ -13,10 +13,12 @@ from parkplan.geometry.collision import CollisionChecker
 from parkplan.planning.planner import ParkingPlanner, PlannerSettings, plan
 from parkplan.verify import verify_result
 from parkplan.world.lots import echelon_lot, parallel_lot, perpendicular_lot
-from parkplan.world.result import SOURCE_RRT, SOURCE_TREE, Status
+from parkplan.world.result import SOURCE_RRT, SOURCE_SHORTCUT, SOURCE_TREE, Status
+from tests.shared import NO_SHORTCUT
 
 LOTS = {"perpendicular": perpendicular_lot, "parallel": parallel_lot, "echelon": echelon_lot}
 EARLY = PlannerSettings(stop="early")
+PAPER_EARLY = PlannerSettings(stop="early", shortcut=NO_SHORTCUT)  # the paper's pipeline alone
 
 
 def _in_slot_steps(scenario, path) -> np.ndarray:
@@ -30,7 +32,7 @@ def _in_slot_steps(scenario, path) -> np.ndarray:
 @pytest.mark.parametrize("name", LOTS)
 def test_model_planner_succeeds_and_verifies(name):
     scenario = LOTS[name]()
-    results = [plan(scenario, EARLY, seed=seed) for seed in range(12)]
+    results = [plan(scenario, PAPER_EARLY, seed=seed) for seed in range(12)]
     assert all(r.success for r in results), [r.status for r in results]
     for r in results:
         check = verify_result(scenario, r)
@@ -43,6 +45,21 @@ def test_model_planner_succeeds_and_verifies(name):
 
 
 @pytest.mark.parametrize("name", LOTS)
+def test_with_the_shortcut_every_path_verifies_and_is_no_dearer(name):
+    scenario = LOTS[name]()
+    planner, paper = ParkingPlanner(scenario, EARLY), ParkingPlanner(scenario, PAPER_EARLY)
+    for seed in range(8):
+        r, p = planner.plan(seed), paper.plan(seed)
+        check = verify_result(scenario, r)
+        assert check.ok, check.violations
+        assert set(np.unique(r.path.source)) <= {SOURCE_RRT, SOURCE_TREE, SOURCE_SHORTCUT}
+        assert r.path.source[-1] in (SOURCE_TREE, SOURCE_SHORTCUT)
+        assert r.stats.path_cost <= p.stats.path_cost + 1e-9
+        if r.stats.shortcut_from is not None or r.stats.shortcut_tightened:
+            assert np.any(r.path.source == SOURCE_SHORTCUT) and r.stats.path_cost < p.stats.path_cost
+
+
+@pytest.mark.parametrize("name", LOTS)
 def test_paper_stopping_rule_runs_whole_batches(name):
     r = plan(LOTS[name](), PlannerSettings(stop="paper"), seed=3)
     assert r.success
@@ -52,19 +69,19 @@ def test_paper_stopping_rule_runs_whole_batches(name):
 
 def test_same_seed_same_path_and_generator_accepted():
     scenario = perpendicular_lot()
-    a = plan(scenario, EARLY, seed=11)
-    b = plan(scenario, EARLY, seed=11)
-    c = plan(scenario, EARLY, seed=np.random.default_rng(11))
+    a = plan(scenario, PAPER_EARLY, seed=11)
+    b = plan(scenario, PAPER_EARLY, seed=11)
+    c = plan(scenario, PAPER_EARLY, seed=np.random.default_rng(11))
     np.testing.assert_array_equal(a.path.poses, b.path.poses)
     np.testing.assert_array_equal(a.path.poses, c.path.poses)
-    d = plan(scenario, EARLY, seed=12)
+    d = plan(scenario, PAPER_EARLY, seed=12)
     assert d.path.n_steps != a.path.n_steps or not np.array_equal(d.path.poses, a.path.poses)
 
 
 def test_smoothing_never_lengthens_and_keeps_validity():
     scenario = parallel_lot()
     for seed in range(6):
-        r = plan(scenario, EARLY, seed=seed)
+        r = plan(scenario, PAPER_EARLY, seed=seed)
         assert r.unsmoothed is not None
         assert r.path.n_steps <= r.unsmoothed.n_steps
         assert r.path.length <= r.unsmoothed.length + 1e-9

@@ -21,8 +21,9 @@ from parkplan.planning.smoothing import SmoothingSettings, smooth
 from parkplan.verify import verify_result
 from parkplan.world.lots import builtin_scenario
 from parkplan.world.result import SOURCE_RRT, SOURCE_TREE
+from tests.shared import NO_SHORTCUT
 
-EARLY = PlannerSettings(stop="early")
+EARLY = PlannerSettings(stop="early", shortcut=NO_SHORTCUT)
 CASES = [("perpendicular", (0, 2, 8, 12)), ("parallel", (0, 1)), ("echelon", (0, 3))]
 
 

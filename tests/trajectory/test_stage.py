@@ -21,7 +21,7 @@ from parkplan.world.trajectory import (
     tpcap_cost,
     write_tpcap_csv,
 )
-from tests.shared import TPCAP_DIR
+from tests.shared import NO_SHORTCUT, TPCAP_DIR
 
 LOTS = ("perpendicular", "parallel", "echelon")
 
@@ -142,7 +142,7 @@ def test_profile_speeds_never_exceed_caps_and_start_and_end_at_rest() -> None:
 
 def test_the_steering_pass_keeps_run_ends_and_gives_a_path_the_verifier_accepts() -> None:
     sc = parkplan.builtin_scenario("parallel")
-    planner = parkplan.ParkingPlanner(sc)
+    planner = parkplan.ParkingPlanner(sc, parkplan.PlannerSettings(shortcut=NO_SHORTCUT))
     settings = TrajectorySettings()
 
     def jumps(p: Path) -> int:  # steering changes within a gear too large to ramp: stops

@@ -18,9 +18,10 @@ from parkplan.world.frames import express_in, mirror, move, path_to_frame, point
 from parkplan.world.lots import echelon_lot, parallel_lot, perpendicular_lot
 from parkplan.world.result import Status
 from parkplan.world.scenario import Scenario
+from tests.shared import NO_SHORTCUT
 
 LOTS = {"perpendicular": perpendicular_lot, "parallel": parallel_lot, "echelon": echelon_lot}
-EARLY = PlannerSettings(stop="early")
+EARLY = PlannerSettings(stop="early", shortcut=NO_SHORTCUT)
 FAR = np.array([1.0e9, -2.0e9, 2.1])  # far from the origin and rotated
 
 

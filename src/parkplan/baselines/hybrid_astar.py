@@ -62,7 +62,15 @@ from parkplan.checks import (
     validate,
 )
 from parkplan.geometry.collision import CollisionChecker, CollisionModel, motion_free, pose_free
-from parkplan.geometry.reeds_shepp import MAX_PIECES, MAX_WORDS, TINY_PIECE, rs_length, unit_goal, unit_words
+from parkplan.geometry.reeds_shepp import (
+    MAX_PIECES,
+    MAX_WORDS,
+    rs_length,
+    unit_goal,
+    unit_words,
+    word_free,
+    word_motions,
+)
 from parkplan.geometry.vehicle import Vehicle, arc_step
 from parkplan.planning.region import box_around
 from parkplan.trajectory.stage import TrajectorySettings, check_trajectory_limits, timed_trajectory
@@ -342,32 +350,6 @@ def _children(
 
 
 @njit(cache=True)
-def _pieces_free(
-    model: CollisionModel, x, y, yaw, kinds, lens, radius: float, step: float, probe: float
-) -> bool:
-    """Is every motion of the word (pieces split into ceil(|len| / step) equal motions) free?
-
-    Poses every ``probe`` metres are tested first: a colliding pose lies in the swept area of
-    its motion, so this only finds, cheaply, the collisions the motion checks would find.
-    """
-    for full in range(2):
-        px, py, pyaw = x, y, yaw
-        for i in range(kinds.shape[0]):
-            if abs(lens[i]) <= TINY_PIECE:
-                continue
-            kappa = kinds[i] / radius
-            m = max(1, int(math.ceil(abs(lens[i]) / (step if full else probe) - 1e-12)))
-            ds = lens[i] / m
-            for _ in range(m):
-                if full and not motion_free(model, px, py, pyaw, kappa, ds):
-                    return False
-                px, py, pyaw = arc_step(px, py, pyaw, kappa, ds)
-                if not full and not pose_free(model, px, py, pyaw):
-                    return False
-    return True
-
-
-@njit(cache=True)
 def _analytic(
     model: CollisionModel, x, y, yaw, goals, radius: float, step: float, max_tries: int, probe: float
 ):
@@ -400,7 +382,7 @@ def _analytic(
     for r in range(min(max_tries, count)):
         w = order[r]
         word = lens[w] * radius
-        if _pieces_free(model, x, y, yaw, kinds[w], word, radius, step, probe):
+        if word_free(model, x, y, yaw, kinds[w], word, radius, step, probe):
             return owner[w], kinds[w].copy(), word
     return -1, np.zeros(MAX_PIECES, dtype=np.int64), np.zeros(MAX_PIECES)
 
@@ -578,14 +560,8 @@ def _build_path(p: _Problem, nodes: _Nodes, start: np.ndarray, leaf: int, found)
     for j in nodes.chain(leaf)[1:]:
         kap += [float(p.kappas[nodes.steer[j]])] * p.n_motions
         ds += [nodes.gear[j] * arc / p.n_motions] * p.n_motions
-    radius = p.vehicle.min_turning_radius
-    for kind, length in zip(kinds, lens, strict=True):
-        if abs(length) <= TINY_PIECE:
-            continue
-        m = max(1, math.ceil(abs(length) / p.vehicle.step - 1e-12))
-        kap += [kind / radius] * m
-        ds += [length / m] * m
-    kap_arr, ds_arr = np.array(kap), np.array(ds)
+    word_kap, word_ds = word_motions(kinds, lens, p.vehicle.min_turning_radius, p.vehicle.step)
+    kap_arr, ds_arr = np.concatenate((kap, word_kap)), np.concatenate((ds, word_ds))
     poses = _integrate(float(start[0]), float(start[1]), float(start[2]), kap_arr, ds_arr)
     poses[-1] = p.goals[goal_index]
     return Path(

@@ -87,13 +87,14 @@ RECORD_FIELDS = (
     "path_steps", "path_length_m", "cusps", "cusps_in_slot", "min_clearance_m", "max_steer_change_rad",
     "end_error_xy_m", "end_error_yaw_rad", "violations",
     "rrt_mean_abs_steer_change_before", "rrt_mean_abs_steer_change_after", "repair", "repair_cusps",
+    "shortcut_from", "shortcut_tightened", "shortcut_time_s", "path_cost",
     "trajectory_verified", "duration_s", "duration_lower_bound_s", "gear_changes", "tpcap_cost", "max_accel",
     "max_steer_rate", "trajectory_time_s", "trajectory_violations",
 )  # fmt: skip
 
 #: Record fields that vary from run to run of the same seed.
 TIME_FIELDS = ("tree_time_s", "plan_time_s", "smooth_time_s", "total_time_s", "wall_time_s",
-               "trajectory_time_s")
+               "trajectory_time_s", "shortcut_time_s")
 
 #: Grow the goal footprint by this much [m] when a scenario has no slot polygon.
 SLOT_PAD_WITHOUT_POLYGON = 0.5
@@ -312,6 +313,7 @@ def _fill_result(rec: dict, scenario: Scenario, result: PlanResult, smooths: boo
         "steps": st.get("rrt_steps"), "tree_nodes": st.get("tree_nodes"),
         **{k: st.get(k) for k in ("tree_time_s", "plan_time_s", "smooth_time_s", "total_time_s")},
         "repair": st.get("repair"), "repair_cusps": st.get("repair_cusps"),  # cusp_repair.py; None: not run
+        **{k: st.get(k) for k in ("shortcut_from", "shortcut_tightened", "shortcut_time_s", "path_cost")},
     })  # fmt: skip
     if result.path is None:
         return

@@ -27,6 +27,7 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
+from parkplan.geometry.collision import CollisionModel, motion_free, pose_free
 from parkplan.geometry.poses import wrap
 from parkplan.geometry.vehicle import arc_step
 
@@ -244,6 +245,45 @@ def rs_length(x0: float, y0: float, yaw0: float, x1: float, y1: float, yaw1: flo
             total += abs(lens[i, j])
         best = min(best, total)
     return best * radius
+
+
+@njit(cache=True)
+def word_free(model: CollisionModel, x: float, y: float, yaw: float, kinds: np.ndarray, lens: np.ndarray,
+              radius: float, step: float, probe: float) -> bool:  # fmt: skip
+    """Is every motion of the word from (x, y, yaw) free (pieces split as :func:`word_motions` does)?
+
+    Poses every ``probe`` metres are tested first: a colliding pose lies in the swept area of
+    its motion, so this only finds, cheaply, the collisions the motion checks would find.
+    """
+    for full in range(2):
+        px, py, pyaw = x, y, yaw
+        for i in range(kinds.shape[0]):
+            if abs(lens[i]) <= TINY_PIECE:
+                continue
+            kappa = kinds[i] / radius
+            m = max(1, int(math.ceil(abs(lens[i]) / (step if full else probe) - 1e-12)))
+            ds = lens[i] / m
+            for _ in range(m):
+                if full and not motion_free(model, px, py, pyaw, kappa, ds):
+                    return False
+                px, py, pyaw = arc_step(px, py, pyaw, kappa, ds)
+                if not full and not pose_free(model, px, py, pyaw):
+                    return False
+    return True
+
+
+def word_motions(kinds, lens, radius: float, step: float) -> tuple[np.ndarray, np.ndarray]:
+    """A word's pieces as motions of at most ``step``: each piece split into ``ceil(|len| / step)``
+    equal motions. Returns (curvatures, signed lengths), one per motion; tiny pieces are dropped."""
+    kap: list[float] = []
+    ds: list[float] = []
+    for kind, length in zip(kinds, lens, strict=True):
+        if abs(length) <= TINY_PIECE:
+            continue
+        m = max(1, math.ceil(abs(length) / step - 1e-12))
+        kap += [kind / radius] * m
+        ds += [length / m] * m
+    return np.array(kap), np.array(ds)
 
 
 @dataclass(frozen=True)

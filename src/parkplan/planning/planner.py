@@ -76,11 +76,13 @@ from parkplan.geometry.collision import CollisionChecker
 from parkplan.geometry.poses import compose, mover
 from parkplan.geometry.pursuit import motions, within
 from parkplan.geometry.replay import replay
-from parkplan.planning import cusp_repair
+from parkplan.planning import cusp_repair, shortcut
 from parkplan.planning.connection import Found, no_connection
+from parkplan.planning.cost import CostSettings, path_cost
 from parkplan.planning.cusp_repair import RepairReport, RepairSettings
 from parkplan.planning.region import RegionSettings, SamplingRegion, sampling_region
 from parkplan.planning.rrt import Draws, GrowthParams, RRTArrays, grow
+from parkplan.planning.shortcut import ShortcutSettings
 from parkplan.planning.smoothing import SmoothingSettings, smooth
 from parkplan.planning.target_tree import TargetTree, TreeSettings, build_tree, handover, point_tree
 from parkplan.trajectory.stage import Arrival, TrajectorySettings, check_trajectory_limits, timed_trajectory
@@ -132,6 +134,11 @@ class PlannerSettings:
         Smooth the RRT part (Algorithm 4 and the cusp pass).
     smoothing, classify, tree, region, repair : settings
         The cusp pass, the slot classifier, target trees, the sampling region and the cusp repair.
+    shortcut : ShortcutSettings
+        Reeds-Shepp shortcuts into the target tree after smoothing (model-based method;
+        :mod:`parkplan.planning.shortcut`).
+    cost : CostSettings
+        The path cost that ranks shortcuts (:mod:`parkplan.planning.cost`).
     trajectory : TrajectorySettings
         The trajectory stage after smoothing (:mod:`parkplan.trajectory.stage`).
     """
@@ -160,6 +167,8 @@ class PlannerSettings:
     tree: TreeSettings = setting(rule=instance_of(TreeSettings), factory=TreeSettings)
     region: RegionSettings = setting(rule=instance_of(RegionSettings), factory=RegionSettings)
     repair: RepairSettings = setting(rule=instance_of(RepairSettings), factory=RepairSettings)
+    shortcut: ShortcutSettings = setting(rule=instance_of(ShortcutSettings), factory=ShortcutSettings)
+    cost: CostSettings = setting(rule=instance_of(CostSettings), factory=CostSettings)
     trajectory: TrajectorySettings = setting(rule=instance_of(TrajectorySettings), factory=TrajectorySettings)
 
     def __post_init__(self) -> None:
@@ -196,6 +205,13 @@ class PlannerStats(PlanStats):
         The target line joined and the pose its rest starts from.
     repair : RepairReport or None
         What the cusp repair did, where it ran; ``repair_time_s`` its time (in ``smooth_time_s``).
+    shortcut_from : int or None
+        The pose of the smoothed path from which a Reeds-Shepp shortcut replaced the rest (0: the
+        start; None: none was cheaper); ``shortcut_time_s`` the search's time (in ``smooth_time_s``).
+    shortcut_tightened : int
+        Stretches of the path then replaced by cheaper words (:func:`parkplan.planning.shortcut.tighten`).
+    path_cost : float or None
+        The returned path's cost (:mod:`parkplan.planning.cost`).
     """
 
     stop: str = "paper"
@@ -213,6 +229,10 @@ class PlannerStats(PlanStats):
     connected_index: int | None = None
     repair: RepairReport | None = None
     repair_time_s: float = 0.0
+    shortcut_from: int | None = None
+    shortcut_tightened: int = 0
+    shortcut_time_s: float = 0.0
+    path_cost: float | None = None
 
     def to_dict(self) -> dict:
         """The plan file's ``stats``: the slot's and the repair's figures flattened (``slot_class``,
@@ -325,6 +345,7 @@ class ParkingPlanner:
         else:
             self.packed = handover(self.target.packed(), v, s.tree.handover_gap)
             self.motions = motions(v, s.steer_resolution)
+            self.entries = shortcut.entries(self.packed, self.motions.step, v)
 
     def plan(self, seed: int | np.random.Generator | None = None) -> PlanResult:
         """Grow the RRT, join it to the target tree and smooth it (Algorithm 5).
@@ -377,7 +398,8 @@ class ParkingPlanner:
         return PlanResult(Status.SUCCESS, path, stats, search, self.target, None, self._timed(path, stats))
 
     def _search(self, rng: np.random.Generator, stats: PlannerStats) -> PlanResult:
-        """The RRT search and backtracking, then the join and smoothing of one plan."""
+        """The RRT search and backtracking, then the join, smoothing and shortcut of one plan."""
+        s = self.settings
         with stats.timed("plan_time_s"):
             tree, found, status = self._grow(rng, stats)
             nodes = tree.nodes
@@ -387,8 +409,23 @@ class ParkingPlanner:
             rrt_part, line, at = self._rrt_part(tree, found, stats)
         with stats.timed("smooth_time_s"):
             path, unsmoothed = self._smoothed(rrt_part, line, at, stats)
+            if s.method == "model" and s.shortcut.enabled:
+                with stats.timed("shortcut_time_s"):
+                    path = self._shortcut(path, stats)
+        stats.path_cost = path_cost(path, self.local.vehicle, s.cost)
         trajectory = self._timed(path, stats)
         return PlanResult(Status.SUCCESS, path, stats, search, self.target, unsmoothed, trajectory)
+
+    def _shortcut(self, path: Path, stats: PlannerStats) -> Path:
+        """``path`` with its cheapest Reeds-Shepp shortcut into the target tree, if one beats it."""
+        s, v = self.settings, self.local.vehicle
+        n_rrt = int(np.count_nonzero(path.source == SOURCE_RRT))
+        found = shortcut.search(path, n_rrt, self.entries, self.checker.model, v, s.shortcut, s.cost)
+        if found is not None:
+            stats.shortcut_from = found.at
+            path = shortcut.apply(path, found, self.packed, v)
+        path, stats.shortcut_tightened = shortcut.tighten(path, self.checker.model, v, s.shortcut, s.cost)
+        return path
 
     def _timed(self, path: Path, stats: PlannerStats) -> Trajectory | None:
         """The trajectory stage on ``path`` (goal frame), if the settings ask for it."""

@@ -34,7 +34,7 @@ from parkplan.trajectory.profile import caps, knot_speeds, phases, pieces, ramp_
 from parkplan.trajectory.steer_pass import PassParams, fit_run, steer_pass
 from parkplan.world.result import Path
 from parkplan.world.scenario import Scenario
-from parkplan.world.trajectory import Trajectory
+from parkplan.world.trajectory import Trajectory, arc_lengths
 
 PROFILES = ("fastest", "comfort")
 
@@ -135,11 +135,7 @@ class Limits:
 
 def step_lengths(path: Path) -> np.ndarray:
     """Signed arc length of every step of ``path`` (negative in reverse) [m]."""
-    d = np.diff(path.poses, axis=0)
-    chord = np.hypot(d[:, 0], d[:, 1])
-    half = 0.5 * np.abs(np.angle(np.exp(1j * d[:, 2])))
-    ratio = np.where(half > 1e-9, half / np.sin(np.maximum(half, 1e-12)), 1.0)
-    return path.directions * chord * ratio
+    return path.directions * arc_lengths(path.poses)
 
 
 def body_reach(vehicle: Vehicle) -> float:

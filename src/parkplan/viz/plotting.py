@@ -16,7 +16,7 @@ import numpy as np  # noqa: E402
 from matplotlib.collections import LineCollection  # noqa: E402
 from matplotlib.patches import Polygon as PolygonPatch  # noqa: E402
 
-from parkplan.world.result import Path, PlanResult, SearchTree  # noqa: E402
+from parkplan.world.result import SOURCE_TREE, Path, PlanResult, SearchTree  # noqa: E402
 from parkplan.world.scenario import Scenario  # noqa: E402
 
 FORWARD = "tab:blue"
@@ -110,8 +110,8 @@ def draw_path(
             )
         )
     if junction:
-        at = int(np.count_nonzero(path.source == 0))
-        ax.plot(*path.poses[at, :2], "o", color="purple", ms=5, zorder=6, label="junction RRT / tree")
+        at = path.n_steps - int(np.count_nonzero(np.cumprod((path.source == SOURCE_TREE)[::-1])))
+        ax.plot(*path.poses[at, :2], "o", color="purple", ms=5, zorder=6, label="target tree from here")
 
 
 def finish(ax, title: str, scenario: Scenario | None = None) -> None:

@@ -22,6 +22,8 @@ from parkplan.world.trajectory import Trajectory
 #: Labels of ``Path.source``: which planner part produced each step.
 SOURCE_RRT = 0
 SOURCE_TREE = 1
+SOURCE_SHORTCUT = 2
+_SOURCE_NAMES = {SOURCE_RRT: "rrt", SOURCE_TREE: "tree", SOURCE_SHORTCUT: "shortcut"}
 
 
 class Status(str, Enum):
@@ -48,7 +50,8 @@ class Path:
     steering : (N,) array
         Front wheel angle of each step [rad].
     source : (N,) int array
-        ``SOURCE_RRT`` or ``SOURCE_TREE`` for each step.
+        ``SOURCE_RRT``, ``SOURCE_TREE`` or ``SOURCE_SHORTCUT`` (a Reeds-Shepp shortcut,
+        :mod:`parkplan.planning.shortcut`) for each step.
     """
 
     poses: np.ndarray
@@ -93,7 +96,7 @@ class Path:
             "poses": self.poses.tolist(),
             "directions": self.directions.astype(int).tolist(),
             "steering": self.steering.tolist(),
-            "source": ["rrt" if s == SOURCE_RRT else "tree" for s in self.source],
+            "source": [_SOURCE_NAMES[int(s)] for s in self.source],
         }
 
 

@@ -180,10 +180,15 @@ def duration_lower_bound(run_length: np.ndarray, max_speed: float, max_accel: fl
     return float(np.sum(np.where(full, fast, slow)))
 
 
-def gear_runs_of(path) -> np.ndarray:
-    """The gear-run lengths of a :class:`~parkplan.world.result.Path` (its step arc lengths)."""
-    d = np.diff(path.poses, axis=0)
+def arc_lengths(poses: np.ndarray) -> np.ndarray:
+    """Arc length [m] of every step between consecutive poses (each step an arc: the chord
+    lengthened by the turn)."""
+    d = np.diff(poses, axis=0)
     chord = np.hypot(d[:, 0], d[:, 1])
     half = 0.5 * np.abs(np.angle(np.exp(1j * d[:, 2])))
-    ratio = np.where(half > 1e-9, half / np.sin(np.maximum(half, 1e-12)), 1.0)
-    return run_lengths(path.directions, chord * ratio)
+    return chord * np.where(half > 1e-9, half / np.sin(np.maximum(half, 1e-12)), 1.0)
+
+
+def gear_runs_of(path) -> np.ndarray:
+    """The gear-run lengths of a :class:`~parkplan.world.result.Path` (its step arc lengths)."""
+    return run_lengths(path.directions, arc_lengths(path.poses))

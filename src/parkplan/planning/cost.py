@@ -1,0 +1,68 @@
+"""The cost by which the planner ranks the paths it finds: TPCAP's weights on the time a path needs.
+
+TPCAP (Li et al., IEEE T-IV 2023) scores a parking trajectory with 100 per second of duration and
+5 per gear change (beside comfort terms). A path has no time yet, so its time here is the least the
+geometry allows: every gear run driven from rest to rest within ``|v| <= max_speed`` and ``|a| <=
+max_accel`` (:func:`parkplan.world.trajectory.duration_lower_bound`)::
+
+    cost = time_weight * time + gear_weight * gear changes
+    time = sum over gear runs of T(L_run) + sum over gear changes of |phi_after - phi_before| / w
+    T(L) = L / v + v / a  if L >= v^2 / a,  else 2 sqrt(L / a)
+
+with ``w`` the steering-rate limit ``max_steer_rate``: at a direction change the car stands while
+its wheels turn from the last motion's steering to the next one's, as the trajectory stage
+(:mod:`parkplan.trajectory`) drives it at most direction changes. Each gear change so costs a stop,
+a start (the bound's ``v / a`` per run) and its wheel turn beside its 5, and a path with fewer moves
+wins over a slightly shorter one that shuffles. Steering changes within a run are left out: the
+stage mostly drives them at speed.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from numba import njit
+
+from parkplan.checks import non_negative, setting, validate
+from parkplan.geometry.vehicle import Vehicle
+from parkplan.world.trajectory import gear_runs_of
+
+
+@dataclass(frozen=True)
+class CostSettings:
+    """Weights of :func:`path_cost` (TPCAP's by default).
+
+    Parameters
+    ----------
+    time_weight : float
+        Cost per second of the path's least rest-to-rest time [1/s].
+    gear_weight : float
+        Cost per gear change.
+    """
+
+    time_weight: float = setting(100.0, non_negative)
+    gear_weight: float = setting(5.0, non_negative)
+
+    def __post_init__(self) -> None:
+        validate(self)
+
+
+@njit(cache=True)
+def run_time(length: float, max_speed: float, max_accel: float) -> float:
+    """Least time [s] to drive a gear run of ``length`` [m] from rest to rest (module docstring)."""
+    if length >= max_speed * max_speed / max_accel:
+        return length / max_speed + max_speed / max_accel
+    return 2.0 * math.sqrt(max(length, 0.0) / max_accel)
+
+
+def path_cost(path, vehicle: Vehicle, settings: CostSettings) -> float:
+    """The cost of a :class:`~parkplan.world.result.Path` (module docstring); 0 for no motion."""
+    if path.n_steps == 0:
+        return 0.0
+    runs = gear_runs_of(path)
+    cusps = np.flatnonzero(np.diff(path.directions)) + 1
+    turns = float(np.abs(path.steering[cusps] - path.steering[cusps - 1]).sum()) / vehicle.max_steer_rate
+    time = sum(run_time(float(r), vehicle.max_speed, vehicle.max_accel) for r in runs) + turns
+    return settings.time_weight * time + settings.gear_weight * max(len(runs) - 1, 0)

@@ -1,0 +1,355 @@
+"""Reeds-Shepp shortcuts into the target tree: Hybrid A*'s analytic expansion, applied to a found path.
+
+The RRT part of a found path wanders (it is grown from random samples and only smoothed), while the
+target tree's lines are the drive-in manoeuvres the path ends with. From the start, and from every
+``every``-th pose of the path's RRT part (at most ``max_from`` poses), this tries every Reeds-Shepp
+word (Reeds and Shepp 1990; :mod:`parkplan.geometry.reeds_shepp`) at the car's least turning radius
+times ``radius_scale`` to every connection candidate of the target tree
+(:class:`~parkplan.planning.target_tree.PackedTargetTree`: the poses of the lines' fixed-angle
+parts), followed by that line's rest into the slot. The words are ranked by the cost of the whole
+path they give (:mod:`parkplan.planning.cost`: the prefix kept, the word, the line's rest), and
+tested for collision cheapest first with the planner's exact swept test, motion by motion; the first
+free one that is cheaper than the best path so far replaces it. At most ``max_checks`` words are
+tested per pose, so the work is bounded whatever the lot.
+
+The words are cut into motions of at most one step (:func:`~parkplan.geometry.reeds_shepp.word_motions`)
+at full lock where the word turns; the line's rest keeps its own poses, so the path still ends
+exactly at the line's parked pose. Beyond the paper (which returns the smoothed RRT path and the
+line): on the built-in lots this removes most of the RRT part's detours (docs/COMPARISON.md).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import NamedTuple
+
+import numpy as np
+from numba import njit
+
+from parkplan.checks import flag, integer, positive, setting, validate
+from parkplan.geometry.collision import CollisionModel
+from parkplan.geometry.poses import wrap
+from parkplan.geometry.reeds_shepp import (
+    MAX_PIECES,
+    MAX_WORDS,
+    TINY_PIECE,
+    rs_words,
+    unit_goal,
+    unit_words,
+    word_free,
+    word_motions,
+)
+from parkplan.geometry.replay import replay_arcs
+from parkplan.geometry.vehicle import Vehicle
+from parkplan.planning.cost import CostSettings, run_time
+from parkplan.planning.target_tree import PackedTargetTree
+from parkplan.world.result import SOURCE_SHORTCUT, SOURCE_TREE, Path
+from parkplan.world.trajectory import arc_lengths
+
+
+@dataclass(frozen=True)
+class ShortcutSettings:
+    """Where and how hard the planner looks for Reeds-Shepp shortcuts (module docstring).
+
+    Parameters
+    ----------
+    enabled : bool
+        Look for shortcuts after smoothing (model-based method only).
+    every : int
+        Motions of the RRT part between the poses tried (the start is always tried).
+    max_from : int
+        Poses tried, at most, start included.
+    max_checks : int
+        Words tested for collision per pose, cheapest first.
+    entry_every : int
+        Entries ranked first: every n-th connection candidate (then the neighbours of the best).
+    radius_scale : float
+        The words' turning radius, in units of the car's least turning radius (>= 1).
+    probe : float
+        Spacing [m] of the cheap pose test that runs before a word's motion-by-motion test.
+    """
+
+    enabled: bool = setting(True, flag)
+    every: int = setting(10, integer(1))
+    max_from: int = setting(8, integer(1))
+    max_checks: int = setting(64, integer(1))
+    entry_every: int = setting(10, integer(1))
+    radius_scale: float = setting(1.25, positive)
+    probe: float = setting(0.5, positive)
+
+    def __post_init__(self) -> None:
+        validate(self)
+        if self.radius_scale < 1.0:
+            raise ValueError(
+                f"radius_scale: must be at least 1 (the car turns no tighter), got {self.radius_scale!r}"
+            )
+
+
+class Entries(NamedTuple):
+    """Places a shortcut may enter (the target tree's connection candidates, or poses of the path),
+    each with the rest that follows it summed up in ``rest`` (:func:`suffix_runs`)."""
+
+    poses: np.ndarray  # (C, 3)
+    line: np.ndarray  # (C,) the target-tree line of each (0 for poses of a path)
+    rest: np.ndarray  # (C, 5) float: the rest's runs, see suffix_runs
+
+
+def entries(packed: PackedTargetTree, step: float, vehicle: Vehicle) -> Entries:
+    """:class:`Entries` of a packed target tree whose lines move ``step`` per motion."""
+    n_lines, width = packed.line_dirs.shape
+    rest = np.zeros((n_lines, width + 1, 5))
+    for line in range(n_lines):
+        m = int(packed.line_len[line]) - 1
+        steer = np.arctan(packed.line_kappas[line, :m] * vehicle.wheelbase)
+        dirs = packed.line_dirs[line, :m]
+        rest[line, : m + 1] = suffix_runs(dirs, np.full(m, step), steer, _limits(vehicle))
+    return Entries(packed.conn_poses, packed.conn_line, rest[packed.conn_line, packed.conn_index])
+
+
+def _limits(vehicle: Vehicle) -> np.ndarray:
+    return np.array([vehicle.max_speed, vehicle.max_accel, vehicle.max_steer_rate])
+
+
+@njit(cache=True)
+def suffix_runs(dirs: np.ndarray, lengths: np.ndarray, steer: np.ndarray, limits: np.ndarray) -> np.ndarray:
+    """For every pose i of a path of motions, the runs of motions i.. as :func:`_costs` needs them:
+    (first direction, 0 at the end; the first run's length; the least time of everything after the
+    first run, the wheel turns at its direction changes included; gear changes; steering of motion i)."""
+    n = dirs.shape[0]
+    out = np.zeros((n + 1, 5))
+    for i in range(n - 1, -1, -1):  # backwards: motion i and the rest after it
+        out[i, 0], out[i, 4] = dirs[i], steer[i]
+        if out[i + 1, 0] == 0 or out[i + 1, 0] == dirs[i]:
+            out[i, 1] = out[i + 1, 1] + lengths[i]
+            out[i, 2], out[i, 3] = out[i + 1, 2], out[i + 1, 3]
+        else:
+            out[i, 1] = lengths[i]
+            turn = abs(out[i + 1, 4] - steer[i]) / limits[2]
+            out[i, 2] = out[i + 1, 2] + run_time(out[i + 1, 1], limits[0], limits[1]) + turn
+            out[i, 3] = out[i + 1, 3] + 1
+    return out
+
+
+@njit(cache=True)
+def prefix_runs(dirs: np.ndarray, lengths: np.ndarray, steer: np.ndarray, limits: np.ndarray) -> np.ndarray:
+    """For every pose i of a path of motions, the runs of motions ..i-1 as :func:`_costs` needs them:
+    (direction of the open run, 0 at the start; its length; the least time of the closed runs and of
+    the wheel turns at their direction changes; gear changes; steering of motion i - 1)."""
+    n = dirs.shape[0]
+    out = np.zeros((n + 1, 5))
+    for i in range(n):
+        out[i + 1, 0], out[i + 1, 4] = dirs[i], steer[i]
+        if out[i, 0] == 0 or out[i, 0] == dirs[i]:
+            out[i + 1, 1] = out[i, 1] + lengths[i]
+            out[i + 1, 2], out[i + 1, 3] = out[i, 2], out[i, 3]
+        else:
+            out[i + 1, 1] = lengths[i]
+            turn = abs(steer[i] - out[i, 4]) / limits[2]
+            out[i + 1, 2] = out[i, 2] + run_time(out[i, 1], limits[0], limits[1]) + turn
+            out[i + 1, 3] = out[i, 3] + 1
+    return out
+
+
+class _Runs(NamedTuple):
+    """A path's runs before and after each of its poses (:func:`prefix_runs`, :func:`suffix_runs`)
+    and its cost (:mod:`parkplan.planning.cost`)."""
+
+    head: np.ndarray
+    tail: np.ndarray
+    cost: float
+
+
+def _runs(path: Path, vehicle: Vehicle, cost: CostSettings) -> _Runs:
+    lim, lengths = _limits(vehicle), arc_lengths(path.poses)
+    head = prefix_runs(path.directions, lengths, path.steering, lim)
+    tail = suffix_runs(path.directions, lengths, path.steering, lim)
+    t = tail[0]
+    total = cost.time_weight * (run_time(t[1], lim[0], lim[1]) + t[2]) + cost.gear_weight * t[3]
+    return _Runs(head, tail, float(total))
+
+
+@njit(cache=True)
+def _costs(x, y, yaw, which, ent_poses, ent_rest, head, radius, wheelbase, limits, weights, limit):
+    """The cost of every word from (x, y, yaw) to the entries ``which``, with the runs ``head`` of the
+    path kept before (:func:`prefix_runs`) and each entry's rest after (:func:`suffix_runs`): (costs,
+    entry, word number) of the words cheaper than ``limit``."""
+    v_max, a_max, w_max = limits[0], limits[1], limits[2]
+    w_time, w_gear = weights[0], weights[1]
+    c = which.shape[0]
+    kinds = np.zeros((MAX_WORDS, MAX_PIECES), dtype=np.int64)
+    lens = np.zeros((MAX_WORDS, MAX_PIECES))
+    npieces = np.zeros(MAX_WORDS, dtype=np.int64)
+    costs = np.empty(c * MAX_WORDS)
+    owner = np.empty(c * MAX_WORDS, dtype=np.int64)
+    word = np.empty(c * MAX_WORDS, dtype=np.int64)
+    full = math.atan(wheelbase / radius)  # the words' steering on their arcs
+    n = 0
+    for q in range(c):
+        j = which[q]
+        e, r = ent_poses[j], ent_rest[j]
+        # A lower bound first: the word is at least as long as the straight distance and as the
+        # arcs its turn needs, and one run is the least time for a length (run_time is concave and
+        # 0 at 0, so splitting a run never saves time).
+        reach = max(math.hypot(e[0] - x, e[1] - y), radius * abs(wrap(e[2] - yaw)))
+        low = w_time * (head[2] + run_time(head[1] + reach + r[1], v_max, a_max) + r[2])
+        if low + w_gear * (head[3] + r[3]) >= limit:
+            continue
+        gx, gy, gphi = unit_goal(x, y, yaw, e[0], e[1], e[2], radius)
+        for w in range(unit_words(gx, gy, gphi, kinds, lens, npieces)):
+            d, run, t, g, phi = head[0], head[1], head[2], head[3], head[4]
+            for p in range(npieces[w] + 1):  # the word's pieces, then the entry's rest
+                if p < npieces[w]:
+                    piece = lens[w, p] * radius
+                    if abs(piece) <= TINY_PIECE:
+                        continue
+                    sgn, length, steer = (1.0 if piece > 0 else -1.0), abs(piece), kinds[w, p] * full
+                elif r[0] != 0:
+                    sgn, length, steer = r[0], r[1], r[4]
+                else:
+                    break
+                if d != 0 and sgn != d:  # a direction change: stop, turn the wheels, start
+                    t += run_time(run, v_max, a_max) + abs(steer - phi) / w_max
+                    g += 1
+                    run = 0.0
+                d, run, phi = sgn, run + length, steer
+            t += run_time(run, v_max, a_max) + r[2]
+            cost = w_time * t + w_gear * (g + r[3])
+            if cost < limit:
+                costs[n], owner[n], word[n] = cost, j, w
+                n += 1
+    return costs[:n], owner[:n], word[:n]
+
+
+@njit(cache=True)
+def _first_free(model, x, y, yaw, ent_poses, costs, owner, word, radius, step, probe, max_checks):
+    """The cheapest of the ranked words that is free: (row or -1, kinds, signed lengths [m])."""
+    order = np.argsort(costs, kind="mergesort")  # stable: ties keep the entries' order
+    for r in range(min(max_checks, order.shape[0])):
+        i = order[r]
+        e = ent_poses[owner[i]]
+        kinds, lens, _ = rs_words(x, y, yaw, e[0], e[1], e[2], radius)
+        if word_free(model, x, y, yaw, kinds[word[i]], lens[word[i]], radius, step, probe):
+            return i, kinds[word[i]].copy(), lens[word[i]].copy()
+    return -1, np.zeros(MAX_PIECES, dtype=np.int64), np.zeros(MAX_PIECES)
+
+
+class Found(NamedTuple):
+    """A shortcut: from pose ``at`` of the path, the word (``kinds``, ``lengths`` [m], turning
+    ``radius`` [m]) to entry ``entry``, and the cost of the path it gives."""
+
+    at: int
+    entry: int
+    kinds: np.ndarray
+    lengths: np.ndarray
+    radius: float
+    cost: float
+
+
+class _Query(NamedTuple):
+    """What one shortcut search ranks and tests with (see :func:`search`)."""
+
+    ent: Entries
+    model: CollisionModel
+    vehicle: Vehicle
+    radius: float
+    settings: ShortcutSettings
+    cost: CostSettings
+
+
+def _cheapest(q: _Query, at: int, pose: np.ndarray, head: np.ndarray, which: np.ndarray,
+              below: float) -> Found | None:  # fmt: skip
+    """The cheapest free word from ``pose`` (pose ``at`` of the path, after the runs ``head``) to the
+    entries ``which``, if one is cheaper than ``below``."""
+    v, e = q.vehicle, q.ent
+    x, y, yaw = (float(u) for u in pose)
+    weights = np.array([q.cost.time_weight, q.cost.gear_weight])
+    costs, owner, word = _costs(x, y, yaw, which, e.poses, e.rest, head, q.radius, v.wheelbase, _limits(v),
+                                weights, below)  # fmt: skip
+    if costs.shape[0] == 0:
+        return None
+    row, kinds, lens = _first_free(q.model, x, y, yaw, e.poses, costs, owner, word, q.radius, v.step,
+                                   q.settings.probe, q.settings.max_checks)  # fmt: skip
+    return None if row < 0 else Found(at, int(owner[row]), kinds, lens, q.radius, float(costs[row]))
+
+
+def search(path: Path, n_rrt: int, ent: Entries, model: CollisionModel, vehicle: Vehicle,
+           settings: ShortcutSettings, cost: CostSettings) -> Found | None:  # fmt: skip
+    """The cheapest shortcut of ``path`` (goal frame; its first ``n_rrt`` motions are the RRT part)
+    that beats the path's own cost, or None (module docstring).
+
+    The poses are tried in order, start first, until one has a shortcut. From each, the words to
+    every ``entry_every``-th entry are ranked and tested; then those to the neighbours of the
+    entry found, on its line.
+    """
+    n = ent.poses.shape[0]
+    if n == 0:
+        return None
+    q = _Query(ent, model, vehicle, vehicle.min_turning_radius * settings.radius_scale, settings, cost)
+    runs = _runs(path, vehicle, cost)
+    coarse = np.arange(0, n, settings.entry_every)
+    k = settings.entry_every
+    for at in range(0, max(n_rrt, 1), settings.every)[: settings.max_from]:
+        b = runs.head[at]
+        found = _cheapest(q, at, path.poses[at], b, coarse, runs.cost)
+        if found is None:
+            continue
+        near = np.arange(max(found.entry - k + 1, 0), min(found.entry + k, n))
+        near = near[(ent.line[near] == ent.line[found.entry]) & (near != found.entry)]
+        better = _cheapest(q, at, path.poses[at], b, near, found.cost) if len(near) else None
+        return better or found
+    return None
+
+
+def apply(path: Path, found: Found, packed: PackedTargetTree, vehicle: Vehicle) -> Path:
+    """``path`` up to pose ``found.at``, the word, then the entry's line to its parked pose."""
+    line, index = int(packed.conn_line[found.entry]), int(packed.conn_index[found.entry])
+    n = int(packed.line_len[line])
+    rest_kap = packed.line_kappas[line, index : n - 1]
+    rest = Path(poses=packed.line_poses[line, index:n], directions=packed.line_dirs[line, index : n - 1],
+                steering=np.arctan(rest_kap * vehicle.wheelbase), source=np.full(n - 1 - index, SOURCE_TREE))
+    return splice(path, found, rest, vehicle)  # fmt: skip
+
+
+def splice(path: Path, found: Found, rest: Path, vehicle: Vehicle) -> Path:
+    """``path`` up to pose ``found.at``, the word, then ``rest`` (which starts where the word ends)."""
+    kap, ds = word_motions(found.kinds, found.lengths, found.radius, vehicle.step)
+    at = found.at
+    word_poses = replay_arcs(np.ascontiguousarray(path.poses[at]), kap, ds)[1:]
+    word_poses[-1] = rest.poses[0]  # the word ends there exactly, up to rounding
+    poses = np.vstack((path.poses[: at + 1], word_poses, rest.poses[1:]))
+    dirs = np.concatenate((path.directions[:at], np.where(ds > 0, 1, -1), rest.directions)).astype(np.int64)
+    steering = np.concatenate((path.steering[:at], np.arctan(kap * vehicle.wheelbase), rest.steering))
+    source = np.concatenate((path.source[:at], np.full(len(ds), SOURCE_SHORTCUT), rest.source))
+    source = source.astype(np.int64)
+    return Path(poses=poses, directions=dirs, steering=steering, source=source)
+
+
+def tighten(path: Path, model: CollisionModel, vehicle: Vehicle, settings: ShortcutSettings,
+            cost: CostSettings) -> tuple[Path, int]:  # fmt: skip
+    """``path`` with later stretches of itself replaced by cheaper free words, and how many were.
+
+    From every ``every``-th pose (start first; at most ``max_from`` of them), the words to every
+    ``every``-th later pose and the end are ranked by the whole path's cost and tested; the first
+    free one cheaper than the path is spliced in, and the search goes on after it.
+    """
+    q = _Query(None, model, vehicle, vehicle.min_turning_radius * settings.radius_scale, settings, cost)
+    k, done, at, tries, runs = settings.every, 0, 0, 0, None
+    while at < path.n_steps - 1 and tries < settings.max_from:
+        tries += 1
+        later = np.unique(np.append(np.arange(at + 2, path.n_steps, k), path.n_steps))
+        if runs is None:  # the path changed
+            runs = _runs(path, vehicle, cost)
+        ent = Entries(path.poses[later], np.zeros(len(later), dtype=np.int64), runs.tail[later])
+        found = _cheapest(q._replace(ent=ent), at, path.poses[at], runs.head[at], np.arange(len(later)),
+                          runs.cost)  # fmt: skip
+        if found is None:
+            at += k
+            continue
+        j = int(later[found.entry])
+        rest = Path(path.poses[j:], path.directions[j:], path.steering[j:], path.source[j:])
+        n_before = path.n_steps
+        path, runs = splice(path, found, rest, vehicle), None
+        done += 1
+        at = j + (path.n_steps - n_before)  # the pose where the spliced word ends
+    return path, done

@@ -1,0 +1,165 @@
+"""Reeds-Shepp shortcuts into the target tree (planning/shortcut.py) and the path cost that ranks them
+(planning/cost.py): the ranked cost is the cost of the path that results, the bound prunes nothing it
+should keep, every shortcut path verifies, and the settings refuse what they cannot do."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from click.testing import CliRunner
+
+from parkplan.cli import main
+from parkplan.planning import shortcut
+from parkplan.planning.cost import CostSettings, path_cost, run_time
+from parkplan.planning.planner import ParkingPlanner, PlannerSettings
+from parkplan.planning.shortcut import ShortcutSettings
+from parkplan.verify import verify_result, verify_trajectory
+from parkplan.world.lots import builtin_scenario
+from parkplan.world.result import SOURCE_SHORTCUT, Path, PlanResult, PlanStats, Status
+from parkplan.world.tpcap import tpcap_scenario
+from tests.shared import NO_SHORTCUT, TPCAP_DIR
+
+LOTS = ("perpendicular", "parallel", "echelon")
+
+
+def _paper_path(name: str, seed: int = 0):
+    planner = ParkingPlanner(builtin_scenario(name), PlannerSettings(shortcut=NO_SHORTCUT))
+    return planner, planner.plan_local(seed).path
+
+
+def test_run_time_is_the_rest_to_rest_bound_and_never_gains_by_splitting() -> None:
+    assert run_time(10.0, 2.5, 1.0) == pytest.approx(10.0 / 2.5 + 2.5)
+    assert run_time(1.0, 2.5, 1.0) == pytest.approx(2.0)
+    assert run_time(0.0, 2.5, 1.0) == 0.0
+    rng = np.random.default_rng(0)
+    for a, b in rng.uniform(0.0, 20.0, size=(200, 2)):  # the bound in _costs relies on this
+        assert run_time(a + b, 2.5, 1.0) <= run_time(a, 2.5, 1.0) + run_time(b, 2.5, 1.0) + 1e-12
+
+
+def test_path_cost_counts_time_gears_and_wheel_turns_at_direction_changes() -> None:
+    v = builtin_scenario("parallel").vehicle
+    # 2 m forward straight, 1 m back at a left steering of 0.3 rad: two runs, one gear change.
+    n1, n2 = 20, 10
+    dirs = np.r_[np.ones(n1, dtype=np.int64), -np.ones(n2, dtype=np.int64)]
+    steer = np.r_[np.zeros(n1), np.full(n2, 0.3)]
+    poses = np.zeros((n1 + n2 + 1, 3))
+    x, y, yaw = 0.0, 0.0, 0.0
+    for i in range(n1 + n2):
+        kappa, ds = math.tan(steer[i]) / v.wheelbase, dirs[i] * 0.1
+        if abs(kappa) > 0:
+            x, y, yaw = (x + (math.sin(yaw + kappa * ds) - math.sin(yaw)) / kappa,
+                         y - (math.cos(yaw + kappa * ds) - math.cos(yaw)) / kappa, yaw + kappa * ds)
+        else:
+            x, y = x + ds * math.cos(yaw), y + ds * math.sin(yaw)
+        poses[i + 1] = x, y, yaw
+    path = Path(poses, dirs, steer, np.zeros(n1 + n2, dtype=np.int64))
+    want = 100.0 * (run_time(2.0, v.max_speed, v.max_accel) + run_time(1.0, v.max_speed, v.max_accel)
+                    + 0.3 / v.max_steer_rate) + 5.0
+    assert path_cost(path, v, CostSettings()) == pytest.approx(want)
+    assert path_cost(path, v, CostSettings(time_weight=0.0, gear_weight=1.0)) == pytest.approx(1.0)
+
+
+@pytest.mark.parametrize("name", LOTS)
+def test_the_runs_before_and_after_each_pose_add_up_to_the_path_cost(name) -> None:
+    planner, path = _paper_path(name)
+    v, cost = planner.local.vehicle, CostSettings()
+    runs = shortcut._runs(path, v, cost)
+    assert runs.cost == pytest.approx(path_cost(path, v, cost))
+    lim = np.array([v.max_speed, v.max_accel, v.max_steer_rate])
+    for at in range(0, path.n_steps + 1, 7):  # cutting the path anywhere and joining it again
+        head, tail = runs.head[at], runs.tail[at]
+        t, g = head[2] + tail[2], head[3] + tail[3]
+        if head[0] != 0 and tail[0] != 0 and head[0] != tail[0]:
+            t += run_time(head[1], *lim[:2]) + run_time(tail[1], *lim[:2]) + abs(tail[4] - head[4]) / lim[2]
+            g += 1
+        else:
+            t += run_time(head[1] + tail[1], *lim[:2])
+        assert 100.0 * t + 5.0 * g == pytest.approx(runs.cost)
+
+
+@pytest.mark.parametrize("name", ["perpendicular", "parallel"])  # echelon's RRT path has none cheaper
+def test_the_ranked_cost_is_the_cost_of_the_path_it_gives(name) -> None:
+    planner, path = _paper_path(name)
+    v, s, cost = planner.local.vehicle, ShortcutSettings(), CostSettings()
+    found = shortcut.search(path, path.n_steps, planner.entries, planner.checker.model, v, s, cost)
+    assert found is not None and found.cost < path_cost(path, v, cost)
+    new = shortcut.apply(path, found, planner.packed, v)
+    assert path_cost(new, v, cost) == pytest.approx(found.cost, rel=1e-9)
+    check = verify_result(planner.local, _result_like(planner, new))
+    assert check.ok, check.violations
+
+
+def test_the_bound_prunes_only_words_at_or_above_the_limit() -> None:
+    planner, path = _paper_path("perpendicular")
+    v, ent = planner.local.vehicle, planner.entries
+    lim = np.array([v.max_speed, v.max_accel, v.max_steer_rate])
+    which = np.arange(0, len(ent.poses), 3)
+    radius = v.min_turning_radius * 1.25
+
+    def ranked(limit: float):
+        c, o, w = shortcut._costs(*path.poses[0], which, ent.poses, ent.rest, np.zeros(5), radius,
+                                  v.wheelbase, lim, np.array([100.0, 5.0]), limit)  # fmt: skip
+        return sorted(zip(c.round(9), o, w, strict=True))
+
+    every = ranked(np.inf)
+    limit = float(np.median([c for c, _, _ in every]))
+    assert ranked(limit) == [row for row in every if row[0] < limit]
+
+
+def test_tightening_keeps_the_ends_never_costs_more_and_verifies() -> None:
+    planner, path = _paper_path("parallel", seed=3)
+    v, cost = planner.local.vehicle, CostSettings()
+    tight, done = shortcut.tighten(path, planner.checker.model, v, ShortcutSettings(), cost)
+    assert done >= 1 and np.any(tight.source == SOURCE_SHORTCUT)
+    assert path_cost(tight, v, cost) < path_cost(path, v, cost)
+    np.testing.assert_allclose(tight.poses[[0, -1]], path.poses[[0, -1]], atol=1e-9)
+    assert verify_result(planner.local, _result_like(planner, tight)).ok
+
+
+@pytest.mark.parametrize("name", LOTS)
+def test_default_plans_are_shorter_deterministic_and_verify_with_their_trajectories(name) -> None:
+    sc = builtin_scenario(name)
+    new, old = ParkingPlanner(sc), ParkingPlanner(sc, PlannerSettings(shortcut=NO_SHORTCUT))
+    for seed in range(4):
+        a, b, p = new.plan(seed), new.plan(seed), old.plan(seed)
+        np.testing.assert_array_equal(a.path.poses, b.path.poses)
+        assert verify_result(sc, a).ok and verify_trajectory(sc, a.trajectory).ok
+        assert a.stats.path_cost <= p.stats.path_cost + 1e-9
+        assert a.path.cusps <= p.path.cusps
+
+
+@pytest.mark.skipif(not TPCAP_DIR.is_dir(), reason=f"the TPCAP cases are not at {TPCAP_DIR} (no ../shared)")
+def test_on_every_tpcap_case_the_shortcut_paths_verify() -> None:
+    for case in range(1, 21):
+        sc = tpcap_scenario(TPCAP_DIR / f"Case{case}.csv", max_steer_deg=math.degrees(0.75))
+        r = ParkingPlanner(sc, PlannerSettings(stop="early", max_steps=20_000, time_limit_s=10.0)).plan(0)
+        if not r.success:
+            continue  # a search that ran out is another test's subject
+        check = verify_result(sc, r)
+        assert check.ok, (case, check.violations)
+        assert verify_trajectory(sc, r.trajectory).ok, case
+
+
+def test_settings_refuse_a_radius_below_the_cars_and_name_the_field() -> None:
+    with pytest.raises(ValueError, match="radius_scale"):
+        ShortcutSettings(radius_scale=0.9)
+    with pytest.raises(ValueError, match="entry_every"):
+        ShortcutSettings(entry_every=0)
+    with pytest.raises(ValueError, match="time_weight"):
+        CostSettings(time_weight=-1.0)
+
+
+def test_the_cli_says_what_the_shortcut_did_and_can_leave_it_out() -> None:
+    runner = CliRunner()
+    on = runner.invoke(main, ["plan", "perpendicular", "--no-trajectory"])
+    off = runner.invoke(main, ["plan", "perpendicular", "--no-trajectory", "--no-shortcut"])
+    assert on.exit_code == 0 and off.exit_code == 0, (on.output, off.output)
+    assert "shortcut   from the start into the target tree" in on.output
+    assert "shortcut" not in off.output and "verifier   passed" in off.output
+
+
+def _result_like(planner: ParkingPlanner, path: Path):
+    """A success result holding ``path`` (goal frame) for verify_result against ``planner.local``."""
+    return PlanResult(Status.SUCCESS, path, PlanStats(method="model"))
