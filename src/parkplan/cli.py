@@ -176,6 +176,8 @@ def main() -> None:
               help="Clearance [m] the body keeps from every obstacle (default 0); the verifier checks it.")
 @click.option("--no-repair", is_flag=True, default=False,
               help="Leave out the cusp repair (ours: a Hybrid A* route where the RRT part shuffles).")
+@click.option("--soft-margin", type=click.FloatRange(min=0), default=None,
+              help="Further clearance [m] the shortcuts keep where the lot allows (default 0.2).")
 @click.option("--no-shortcut", is_flag=True, default=False,
               help="Leave out the Reeds-Shepp shortcuts after smoothing (the paper's pipeline alone).")
 @click.option("--max-speed", type=float, default=None,
@@ -191,8 +193,8 @@ def main() -> None:
               help="Time the path with 0.6 of the speed, acceleration and steering-rate limits.")
 @click.option("--no-trajectory", is_flag=True, default=False, help="Leave out the trajectory stage.")
 def plan(target, method, stop, seed, max_steps, time_limit, fmt, vehicle, max_steer_deg, slot, out,
-         plot, safety_margin, no_repair, no_shortcut, max_speed, max_accel, max_steer_rate, tpcap_csv,
-         profile, comfort, no_trajectory) -> None:
+         plot, safety_margin, soft_margin, no_repair, no_shortcut, max_speed, max_accel, max_steer_rate,
+         tpcap_csv, profile, comfort, no_trajectory) -> None:
     """Plan, verify and summarise: TARGET is perpendicular, parallel, echelon, a scenario file
     (.json) or a TPCAP case (.csv, read with the TPCAP car)."""
     from dataclasses import replace
@@ -234,6 +236,8 @@ def plan(target, method, stop, seed, max_steps, time_limit, fmt, vehicle, max_st
         kw["shortcut"] = ShortcutSettings(enabled=False)
     if safety_margin is not None:
         kw["safety_margin"] = safety_margin
+    if soft_margin is not None:
+        kw["soft_margin"] = soft_margin
     if no_trajectory or comfort:
         kind = "comfort" if comfort else "fastest"
         kw["trajectory"] = TrajectorySettings(enabled=not no_trajectory, profile=kind)

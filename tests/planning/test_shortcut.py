@@ -83,7 +83,7 @@ def test_the_runs_before_and_after_each_pose_add_up_to_the_path_cost(name) -> No
 def test_the_ranked_cost_is_the_cost_of_the_path_it_gives(name) -> None:
     planner, path = _paper_path(name)
     v, s, cost = planner.local.vehicle, ShortcutSettings(), CostSettings()
-    found = shortcut.search(path, path.n_steps, planner.entries, planner.checker.model, v, s, cost)
+    found = shortcut.search(path, path.n_steps, planner.entries, (planner.checker.model,), v, s, cost)
     assert found is not None and found.cost < path_cost(path, v, cost)
     new = shortcut.apply(path, found, planner.packed, v)
     assert path_cost(new, v, cost) == pytest.approx(found.cost, rel=1e-9)
@@ -111,11 +111,22 @@ def test_the_bound_prunes_only_words_at_or_above_the_limit() -> None:
 def test_tightening_keeps_the_ends_never_costs_more_and_verifies() -> None:
     planner, path = _paper_path("parallel", seed=3)
     v, cost = planner.local.vehicle, CostSettings()
-    tight, done = shortcut.tighten(path, planner.checker.model, v, ShortcutSettings(), cost)
+    tight, done = shortcut.tighten(path, (planner.checker.model,), v, ShortcutSettings(), cost)
     assert done >= 1 and np.any(tight.source == SOURCE_SHORTCUT)
     assert path_cost(tight, v, cost) < path_cost(path, v, cost)
     np.testing.assert_allclose(tight.poses[[0, -1]], path.poses[[0, -1]], atol=1e-9)
     assert verify_result(planner.local, _result_like(planner, tight)).ok
+
+
+def test_the_shortcut_keeps_the_soft_margin_where_the_lot_allows() -> None:
+    # In the perpendicular lot the word from the start passes the neighbours' corners: with the hard
+    # margin alone it grazes them, with the soft margin (0.2 m) it keeps its distance.
+    sc = builtin_scenario("perpendicular")
+    for seed in range(3):
+        soft = ParkingPlanner(sc).plan(seed)
+        hard = ParkingPlanner(sc, PlannerSettings(soft_margin=0.0)).plan(seed)
+        assert verify_result(sc, soft).min_clearance >= 0.15 > 0.1 > verify_result(sc, hard).min_clearance
+        assert soft.path.length >= hard.path.length
 
 
 @pytest.mark.parametrize("name", LOTS)

@@ -121,6 +121,10 @@ class PlannerSettings:
         Travel between the swept footprint's samples [m].
     safety_margin : float
         Clearance the body keeps from every obstacle [m].
+    soft_margin : float
+        Further clearance [m] the Reeds-Shepp shortcuts keep where any of them can: words are
+        tested with the body grown by it first, and only where none of them is free with the hard
+        ``safety_margin`` alone (the RRT part and the target tree keep only the hard margin).
     sample_tries : int
         Free-space samples drawn per step until one is collision-free.
     nearest_alternates : int or None
@@ -154,6 +158,7 @@ class PlannerSettings:
     steer_resolution: float = setting(math.radians(1.0), positive)
     collision_resolution: float = setting(0.05, positive)
     safety_margin: float = setting(0.0, non_negative)
+    soft_margin: float = setting(0.2, non_negative)
     sample_tries: int = setting(8, integer(1))
     nearest_alternates: int | None = setting(None, optional(integer(0)))
     # 0.1 m motions: 1000 is 100 m of tracking
@@ -420,11 +425,14 @@ class ParkingPlanner:
         """``path`` with its cheapest Reeds-Shepp shortcut into the target tree, if one beats it."""
         s, v = self.settings, self.local.vehicle
         n_rrt = int(np.count_nonzero(path.source == SOURCE_RRT))
-        found = shortcut.search(path, n_rrt, self.entries, self.checker.model, v, s.shortcut, s.cost)
+        hard = self.checker.model
+        models = (hard._replace(body=hard.body + np.array([0.0, 0.0, 0.0, s.soft_margin])), hard)
+        found = shortcut.search(path, n_rrt, self.entries, models, v, s.shortcut, s.cost)
         if found is not None:
             stats.shortcut_from = found.at
             path = shortcut.apply(path, found, self.packed, v)
-        path, stats.shortcut_tightened = shortcut.tighten(path, self.checker.model, v, s.shortcut, s.cost)
+        # Tightening only shortens a path that already arrives, so it never gives the soft margin up.
+        path, stats.shortcut_tightened = shortcut.tighten(path, models[:1], v, s.shortcut, s.cost)
         return path
 
     def _timed(self, path: Path, stats: PlannerStats) -> Trajectory | None:

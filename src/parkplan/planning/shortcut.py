@@ -250,7 +250,7 @@ class _Query(NamedTuple):
     """What one shortcut search ranks and tests with (see :func:`search`)."""
 
     ent: Entries
-    model: CollisionModel
+    models: tuple[CollisionModel, ...]
     vehicle: Vehicle
     radius: float
     settings: ShortcutSettings
@@ -268,12 +268,15 @@ def _cheapest(q: _Query, at: int, pose: np.ndarray, head: np.ndarray, which: np.
                                 weights, below)  # fmt: skip
     if costs.shape[0] == 0:
         return None
-    row, kinds, lens = _first_free(q.model, x, y, yaw, e.poses, costs, owner, word, q.radius, v.step,
-                                   q.settings.probe, q.settings.max_checks)  # fmt: skip
-    return None if row < 0 else Found(at, int(owner[row]), kinds, lens, q.radius, float(costs[row]))
+    for model in q.models:  # the soft margin first, then the hard one
+        row, kinds, lens = _first_free(model, x, y, yaw, e.poses, costs, owner, word, q.radius, v.step,
+                                       q.settings.probe, q.settings.max_checks)  # fmt: skip
+        if row >= 0:
+            return Found(at, int(owner[row]), kinds, lens, q.radius, float(costs[row]))
+    return None
 
 
-def search(path: Path, n_rrt: int, ent: Entries, model: CollisionModel, vehicle: Vehicle,
+def search(path: Path, n_rrt: int, ent: Entries, models: tuple[CollisionModel, ...], vehicle: Vehicle,
            settings: ShortcutSettings, cost: CostSettings) -> Found | None:  # fmt: skip
     """The cheapest shortcut of ``path`` (goal frame; its first ``n_rrt`` motions are the RRT part)
     that beats the path's own cost, or None (module docstring).
@@ -285,7 +288,7 @@ def search(path: Path, n_rrt: int, ent: Entries, model: CollisionModel, vehicle:
     n = ent.poses.shape[0]
     if n == 0:
         return None
-    q = _Query(ent, model, vehicle, vehicle.min_turning_radius * settings.radius_scale, settings, cost)
+    q = _Query(ent, models, vehicle, vehicle.min_turning_radius * settings.radius_scale, settings, cost)
     runs = _runs(path, vehicle, cost)
     coarse = np.arange(0, n, settings.entry_every)
     k = settings.entry_every
@@ -325,7 +328,7 @@ def splice(path: Path, found: Found, rest: Path, vehicle: Vehicle) -> Path:
     return Path(poses=poses, directions=dirs, steering=steering, source=source)
 
 
-def tighten(path: Path, model: CollisionModel, vehicle: Vehicle, settings: ShortcutSettings,
+def tighten(path: Path, models: tuple[CollisionModel, ...], vehicle: Vehicle, settings: ShortcutSettings,
             cost: CostSettings) -> tuple[Path, int]:  # fmt: skip
     """``path`` with later stretches of itself replaced by cheaper free words, and how many were.
 
@@ -333,7 +336,7 @@ def tighten(path: Path, model: CollisionModel, vehicle: Vehicle, settings: Short
     ``every``-th later pose and the end are ranked by the whole path's cost and tested; the first
     free one cheaper than the path is spliced in, and the search goes on after it.
     """
-    q = _Query(None, model, vehicle, vehicle.min_turning_radius * settings.radius_scale, settings, cost)
+    q = _Query(None, models, vehicle, vehicle.min_turning_radius * settings.radius_scale, settings, cost)
     k, done, at, tries, runs = settings.every, 0, 0, 0, None
     while at < path.n_steps - 1 and tries < settings.max_from:
         tries += 1
