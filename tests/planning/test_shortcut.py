@@ -111,7 +111,8 @@ def test_the_bound_prunes_only_words_at_or_above_the_limit() -> None:
 def test_tightening_keeps_the_ends_never_costs_more_and_verifies() -> None:
     planner, path = _paper_path("parallel", seed=3)
     v, cost = planner.local.vehicle, CostSettings()
-    tight, done = shortcut.tighten(path, (planner.checker.model,), v, ShortcutSettings(), cost)
+    model = planner.checker.model
+    tight, done = shortcut.tighten(path, model, model, v, ShortcutSettings(), cost)
     assert done >= 1 and np.any(tight.source == SOURCE_SHORTCUT)
     assert path_cost(tight, v, cost) < path_cost(path, v, cost)
     np.testing.assert_allclose(tight.poses[[0, -1]], path.poses[[0, -1]], atol=1e-9)

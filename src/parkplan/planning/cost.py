@@ -40,13 +40,20 @@ class CostSettings:
         Cost per second of the path's least rest-to-rest time [1/s].
     gear_weight : float
         Cost per gear change.
+    turn_share : float
+        Share of the wheel turn at a direction change counted as time at rest (1: all of it).
     """
 
     time_weight: float = setting(100.0, non_negative)
     gear_weight: float = setting(5.0, non_negative)
+    turn_share: float = setting(1.0, non_negative)
 
     def __post_init__(self) -> None:
         validate(self)
+
+    def turn_rate(self, vehicle: Vehicle) -> float:
+        """The steering rate [rad/s] that prices a wheel turn at a direction change (inf: free)."""
+        return vehicle.max_steer_rate / self.turn_share if self.turn_share > 0 else math.inf
 
 
 @njit(cache=True)
@@ -63,6 +70,6 @@ def path_cost(path, vehicle: Vehicle, settings: CostSettings) -> float:
         return 0.0
     runs = gear_runs_of(path)
     cusps = np.flatnonzero(np.diff(path.directions)) + 1
-    turns = float(np.abs(path.steering[cusps] - path.steering[cusps - 1]).sum()) / vehicle.max_steer_rate
+    turns = float(np.abs(path.steering[cusps] - path.steering[cusps - 1]).sum()) / settings.turn_rate(vehicle)
     time = sum(run_time(float(r), vehicle.max_speed, vehicle.max_accel) for r in runs) + turns
     return settings.time_weight * time + settings.gear_weight * max(len(runs) - 1, 0)

@@ -350,7 +350,7 @@ class ParkingPlanner:
         else:
             self.packed = handover(self.target.packed(), v, s.tree.handover_gap)
             self.motions = motions(v, s.steer_resolution)
-            self.entries = shortcut.entries(self.packed, self.motions.step, v)
+            self.entries = shortcut.entries(self.packed, self.motions.step, v, s.cost)
 
     def plan(self, seed: int | np.random.Generator | None = None) -> PlanResult:
         """Grow the RRT, join it to the target tree and smooth it (Algorithm 5).
@@ -431,8 +431,7 @@ class ParkingPlanner:
         if found is not None:
             stats.shortcut_from = found.at
             path = shortcut.apply(path, found, self.packed, v)
-        # Tightening only shortens a path that already arrives, so it never gives the soft margin up.
-        path, stats.shortcut_tightened = shortcut.tighten(path, models[:1], v, s.shortcut, s.cost)
+        path, stats.shortcut_tightened = shortcut.tighten(path, *models, v, s.shortcut, s.cost)
         return path
 
     def _timed(self, path: Path, stats: PlannerStats) -> Trajectory | None:

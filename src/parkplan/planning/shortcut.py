@@ -28,7 +28,7 @@ import numpy as np
 from numba import njit
 
 from parkplan.checks import flag, integer, positive, setting, validate
-from parkplan.geometry.collision import CollisionModel
+from parkplan.geometry.collision import CollisionModel, motion_free
 from parkplan.geometry.poses import wrap
 from parkplan.geometry.reeds_shepp import (
     MAX_PIECES,
@@ -95,7 +95,7 @@ class Entries(NamedTuple):
     rest: np.ndarray  # (C, 5) float: the rest's runs, see suffix_runs
 
 
-def entries(packed: PackedTargetTree, step: float, vehicle: Vehicle) -> Entries:
+def entries(packed: PackedTargetTree, step: float, vehicle: Vehicle, cost: CostSettings) -> Entries:
     """:class:`Entries` of a packed target tree whose lines move ``step`` per motion."""
     n_lines, width = packed.line_dirs.shape
     rest = np.zeros((n_lines, width + 1, 5))
@@ -103,12 +103,13 @@ def entries(packed: PackedTargetTree, step: float, vehicle: Vehicle) -> Entries:
         m = int(packed.line_len[line]) - 1
         steer = np.arctan(packed.line_kappas[line, :m] * vehicle.wheelbase)
         dirs = packed.line_dirs[line, :m]
-        rest[line, : m + 1] = suffix_runs(dirs, np.full(m, step), steer, _limits(vehicle))
+        rest[line, : m + 1] = suffix_runs(dirs, np.full(m, step), steer, _limits(vehicle, cost))
     return Entries(packed.conn_poses, packed.conn_line, rest[packed.conn_line, packed.conn_index])
 
 
-def _limits(vehicle: Vehicle) -> np.ndarray:
-    return np.array([vehicle.max_speed, vehicle.max_accel, vehicle.max_steer_rate])
+def _limits(vehicle: Vehicle, cost: CostSettings) -> np.ndarray:
+    """Speed, acceleration and the steering rate that prices a wheel turn (:mod:`parkplan.planning.cost`)."""
+    return np.array([vehicle.max_speed, vehicle.max_accel, cost.turn_rate(vehicle)])
 
 
 @njit(cache=True)
@@ -161,7 +162,7 @@ class _Runs(NamedTuple):
 
 
 def _runs(path: Path, vehicle: Vehicle, cost: CostSettings) -> _Runs:
-    lim, lengths = _limits(vehicle), arc_lengths(path.poses)
+    lim, lengths = _limits(vehicle, cost), arc_lengths(path.poses)
     head = prefix_runs(path.directions, lengths, path.steering, lim)
     tail = suffix_runs(path.directions, lengths, path.steering, lim)
     t = tail[0]
@@ -263,9 +264,9 @@ def _cheapest(q: _Query, at: int, pose: np.ndarray, head: np.ndarray, which: np.
     entries ``which``, if one is cheaper than ``below``."""
     v, e = q.vehicle, q.ent
     x, y, yaw = (float(u) for u in pose)
-    weights = np.array([q.cost.time_weight, q.cost.gear_weight])
-    costs, owner, word = _costs(x, y, yaw, which, e.poses, e.rest, head, q.radius, v.wheelbase, _limits(v),
-                                weights, below)  # fmt: skip
+    weights, lim = np.array([q.cost.time_weight, q.cost.gear_weight]), _limits(v, q.cost)
+    costs, owner, word = _costs(x, y, yaw, which, e.poses, e.rest, head, q.radius, v.wheelbase, lim, weights,
+                                below)  # fmt: skip
     if costs.shape[0] == 0:
         return None
     for model in q.models:  # the soft margin first, then the hard one
@@ -328,31 +329,78 @@ def splice(path: Path, found: Found, rest: Path, vehicle: Vehicle) -> Path:
     return Path(poses=poses, directions=dirs, steering=steering, source=source)
 
 
-def tighten(path: Path, models: tuple[CollisionModel, ...], vehicle: Vehicle, settings: ShortcutSettings,
-            cost: CostSettings) -> tuple[Path, int]:  # fmt: skip
+def tighten(path: Path, soft: CollisionModel, hard: CollisionModel, vehicle: Vehicle,
+            settings: ShortcutSettings, cost: CostSettings) -> tuple[Path, int]:  # fmt: skip
     """``path`` with later stretches of itself replaced by cheaper free words, and how many were.
 
-    From every ``every``-th pose (start first; at most ``max_from`` of them), the words to every
-    ``every``-th later pose and the end are ranked by the whole path's cost and tested; the first
-    free one cheaper than the path is spliced in, and the search goes on after it.
+    From the start, every ``every``-th pose after it (``max_from`` of them at most) and every
+    direction change, the words to every ``every``-th later pose, every later direction change and
+    the end are ranked by the whole path's cost and tested; the first free one cheaper than the path
+    is spliced in, and the search goes on where it ends. Words keep the soft margin (model ``soft``);
+    where the stretch a word replaces already comes nearer than that (in a tight slot), the hard
+    margin (``hard``) is enough.
     """
-    q = _Query(None, models, vehicle, vehicle.min_turning_radius * settings.radius_scale, settings, cost)
-    k, done, at, tries, runs = settings.every, 0, 0, 0, None
-    while at < path.n_steps - 1 and tries < settings.max_from:
-        tries += 1
-        later = np.unique(np.append(np.arange(at + 2, path.n_steps, k), path.n_steps))
-        if runs is None:  # the path changed
-            runs = _runs(path, vehicle, cost)
+    q = _Query(None, (soft,), vehicle, vehicle.min_turning_radius * settings.radius_scale, settings, cost)
+    k, done, at, plain, state = settings.every, 0, 0, 0, None
+    close_steps = ~_motions_free(soft, path, vehicle)  # motions nearer than the soft margin
+    while at < path.n_steps - 1:
+        if state is None:  # the path changed
+            cusps = np.flatnonzero(np.diff(path.directions)) + 1
+            state = _runs(path, vehicle, cost), np.concatenate(([0], np.cumsum(close_steps))), cusps
+        runs, near, cusps = state
+        ahead = (np.arange(at + 2, path.n_steps, k), cusps[cusps > at + 1], [path.n_steps])
+        later = np.unique(np.concatenate(ahead))
         ent = Entries(path.poses[later], np.zeros(len(later), dtype=np.int64), runs.tail[later])
-        found = _cheapest(q._replace(ent=ent), at, path.poses[at], runs.head[at], np.arange(len(later)),
-                          runs.cost)  # fmt: skip
+        head, pose = runs.head[at], path.poses[at]
+        found = _cheapest(q._replace(ent=ent), at, pose, head, np.arange(len(later)), runs.cost)
+        hard_word = False
+        # Stretches that break the soft margin already and hold a direction change: there a word with
+        # the hard margin may do, if it saves direction changes.
+        turn = cusps[cusps > at]
+        close = np.flatnonzero((near[later] > near[at]) & (later > (turn[0] if len(turn) else path.n_steps)))
+        if len(close):
+            below = runs.cost if found is None else found.cost
+            tight = _cheapest(q._replace(ent=ent, models=(hard,)), at, pose, head, close, below)
+            if tight is not None and _changes(path, tight, int(later[tight.entry])) < path.cusps:
+                found, hard_word = tight, True
         if found is None:
-            at += k
+            step = at + k if plain < settings.max_from - 1 else path.n_steps
+            plain += step == at + k
+            nxt = cusps[cusps > at]
+            at = min(step, int(nxt[0])) if len(nxt) else step
             continue
         j = int(later[found.entry])
-        rest = Path(path.poses[j:], path.directions[j:], path.steering[j:], path.source[j:])
-        n_before = path.n_steps
-        path, runs = splice(path, found, rest, vehicle), None
+        new = _spliced(path, found, j, vehicle)
+        end = j + (new.n_steps - path.n_steps)  # the pose where the word ends
+        close_steps = np.concatenate((close_steps[:at], np.full(end - at, hard_word), close_steps[j:]))
+        path, state, at = new, None, end
         done += 1
-        at = j + (path.n_steps - n_before)  # the pose where the spliced word ends
     return path, done
+
+
+def _changes(path: Path, found: Found, j: int) -> int:
+    """Direction changes of ``path`` with its poses ``found.at``..``j`` replaced by the word."""
+    word = np.sign(found.lengths[np.abs(found.lengths) > TINY_PIECE]).astype(np.int64)
+    signs = np.concatenate((path.directions[: found.at], word, path.directions[j:]))
+    return int(np.count_nonzero(np.diff(signs)))
+
+
+def _spliced(path: Path, found: Found, j: int, vehicle: Vehicle) -> Path:
+    """``path`` with its poses ``found.at``..``j`` replaced by the word."""
+    return splice(path, found, Path(path.poses[j:], path.directions[j:], path.steering[j:], path.source[j:]),
+                  vehicle)  # fmt: skip
+
+
+def _motions_free(model: CollisionModel, path: Path, vehicle: Vehicle) -> np.ndarray:
+    """Is each motion of ``path`` free in ``model``?"""
+    kappa = np.tan(path.steering) / vehicle.wheelbase
+    s = path.directions * arc_lengths(path.poses)
+    return _arcs_free(model, np.ascontiguousarray(path.poses), kappa, s)
+
+
+@njit(cache=True)
+def _arcs_free(model: CollisionModel, poses: np.ndarray, kappa: np.ndarray, s: np.ndarray) -> np.ndarray:
+    out = np.empty(s.shape[0], dtype=np.bool_)
+    for i in range(s.shape[0]):
+        out[i] = motion_free(model, poses[i, 0], poses[i, 1], poses[i, 2], kappa[i], s[i])
+    return out
