@@ -24,6 +24,8 @@ PLOT_FORMATS = ("png", "svg", "pdf", "jpg", "jpeg", "eps", "ps", "tif", "tiff")
 
 #: Kernel loading slower than this [s] was probably compilation: only then say so.
 SLOW_LOAD_S = 5.0
+#: The time budget of ``--stop anytime`` when no --time-limit is given [s].
+ANYTIME_S = 1.0
 
 #: click >= 8.2 shows the help of a bare ``parkplan`` through this usage error: keep it so.
 _SHOW_HELP = tuple(getattr(click.exceptions, n) for n in ("NoArgsIsHelpError",)
@@ -155,8 +157,9 @@ def main() -> None:
 @click.argument("target")
 @click.option("--method", type=click.Choice(["model", "rrt"]), default="model", show_default=True,
               help="model: target tree (imagination); rrt: basic RRT to the goal point.")
-@click.option("--stop", type=click.Choice(["paper", "early"]), default="paper", show_default=True,
-              help="paper: check after every 1000 steps; early: stop at the first connection.")
+@click.option("--stop", type=click.Choice(["paper", "early", "anytime"]), default="paper", show_default=True,
+              help="paper: check after every 1000 steps; early: stop at the first connection; anytime: keep "
+                   "searching until the time limit (default 1 s here) and return the cheapest path.")
 @click.option("--seed", type=click.IntRange(min=0), default=0, show_default=True,
               help="Random seed (a non-negative integer).")
 @click.option("--max-steps", type=click.IntRange(min=1), default=None, help="RRT step budget.")
@@ -228,8 +231,8 @@ def plan(target, method, stop, seed, max_steps, time_limit, fmt, vehicle, max_st
     kw = {"method": method, "stop": stop}
     if max_steps is not None:
         kw["max_steps"] = max_steps
-    if time_limit is not None:
-        kw["time_limit_s"] = time_limit
+    if time_limit is not None or stop == "anytime":
+        kw["time_limit_s"] = time_limit if time_limit is not None else ANYTIME_S
     if no_repair:
         kw["repair"] = RepairSettings(enabled=False)
     if no_shortcut:
@@ -387,8 +390,9 @@ def scenario(name, out, vehicle) -> None:
 @click.option("--trials", type=int, default=200, show_default=True, help="Trials per scenario and method.")
 @click.option("--seed", type=click.IntRange(min=0), default=0, show_default=True,
               help="Seed of trial 0 (a non-negative integer); trial i has seed + i.")
-@click.option("--stop", type=click.Choice(["paper", "early"]), default="paper", show_default=True,
-              help="paper: check after every 1000 steps; early: stop at the first connection.")
+@click.option("--stop", type=click.Choice(["paper", "early", "anytime"]), default="paper", show_default=True,
+              help="paper: check after every 1000 steps; early: stop at the first connection; anytime: keep "
+                   "searching until the time limit (default 1 s here) and return the cheapest path.")
 @click.option("--max-steps", type=int, default=None, help="Step budget of every method (default: its own).")
 @click.option("--time-limit", type=float, default=None, help="Time budget per trial [s] (default: its own).")
 @click.option("--max-steer-deg", type=click.FloatRange(0, 90, min_open=True, max_open=True), default=None,
@@ -421,6 +425,8 @@ def bench(scenarios, tpcap_dir, methods, trials, seed, stop, max_steps, time_lim
     targets = [s.strip() for s in scenarios.split(",") if s.strip()] if explicit or not tpcap_dir else []
     chosen = _bench_scenarios(targets, tpcap_dir, max_steer_deg)
     try:
+        if stop == "anytime" and time_limit is None:
+            time_limit = ANYTIME_S
         settings = BenchSettings(trials=trials, seed=seed, stop=stop, max_steps=max_steps,
                                  time_limit_s=time_limit, workers=workers)
     except ValueError as err:  # its messages start with the field's name

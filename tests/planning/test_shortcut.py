@@ -175,3 +175,25 @@ def test_the_cli_says_what_the_shortcut_did_and_can_leave_it_out() -> None:
 def _result_like(planner: ParkingPlanner, path: Path):
     """A success result holding ``path`` (goal frame) for verify_result against ``planner.local``."""
     return PlanResult(Status.SUCCESS, path, PlanStats(method="model"))
+
+
+@pytest.mark.parametrize("name", LOTS)
+def test_anytime_returns_the_cheapest_of_its_connections_never_dearer_than_the_paper_rule(name) -> None:
+    sc = builtin_scenario(name)
+    anytime = PlannerSettings(stop="anytime", max_steps=6000, time_limit_s=math.inf)
+    a, b = ParkingPlanner(sc, anytime).plan(5), ParkingPlanner(sc, anytime).plan(5)
+    paper = ParkingPlanner(sc).plan(5)  # its one batch is the anytime search's first
+    assert a.success and verify_result(sc, a).ok and verify_trajectory(sc, a.trajectory).ok
+    assert a.stats.rrt_steps == 6000 and a.stats.connections >= 2
+    assert f"cheapest of {a.stats.connections} connections" in a.stats.stop_reason
+    assert a.stats.path_cost <= paper.stats.path_cost + 1e-9
+    np.testing.assert_array_equal(a.path.poses, b.path.poses)  # a step budget: the same path again
+
+
+def test_anytime_stops_at_its_time_budget_and_fails_only_without_any_connection() -> None:
+    sc = builtin_scenario("perpendicular")
+    r = ParkingPlanner(sc, PlannerSettings(stop="anytime", time_limit_s=0.2)).plan(0)
+    assert r.success and r.stats.connections >= 1
+    assert r.stats.plan_time_s + r.stats.smooth_time_s < 0.2 + 1.5  # it stops: one batch and path past it
+    few = ParkingPlanner(sc, PlannerSettings(stop="anytime", max_steps=20, time_limit_s=5.0)).plan(0)
+    assert few.status is Status.STEP_BUDGET_EXHAUSTED and few.stats.connections == 0

@@ -246,7 +246,8 @@ class BenchSettings:
     seed : int
         Seed of the first trial.
     stop : str
-        The planner's stopping rule, ``"paper"`` or ``"early"``.
+        The planner's stopping rule, ``"paper"``, ``"early"`` or ``"anytime"`` (Hybrid A* and OMPL
+        plan once, to their first solution, whatever the rule).
     max_steps, time_limit_s : int or float, optional
         Budgets passed to every method; ``None`` keeps each method's default.
     workers : int, optional
@@ -259,7 +260,7 @@ class BenchSettings:
 
     trials: int = setting(200, integer(1))
     seed: int = setting(0, integer(0))
-    stop: str = setting("paper", one_of("paper", "early"))
+    stop: str = setting("paper", one_of("paper", "early", "anytime"))
     max_steps: int | None = setting(None, optional(integer(1)))
     time_limit_s: float | None = setting(None, optional(positive_or_inf))
     workers: int | None = setting(None, optional(integer(1)))

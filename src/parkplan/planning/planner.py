@@ -8,7 +8,10 @@ target-tree part. Two stopping rules:
 * ``stop="paper"``: check for a connection after every batch of ``batch_steps`` (1000) steps, as
   the paper does, so the step count is a multiple of 1000; among the connections found in the
   batch the one with the shortest path is used;
-* ``stop="early"``: stop at the first connection.
+* ``stop="early"``: stop at the first connection;
+* ``stop="anytime"``: go on with batches until ``time_limit_s`` (or ``max_steps``) runs out, build
+  the path of every batch's connection (smoothing and shortcut included) and return the cheapest by
+  :mod:`parkplan.planning.cost`; the search fails only if it never connected.
 
 Every run is bounded by ``max_steps`` and ``time_limit_s`` (checked between batches) and reports
 why it stopped. Randomness comes only from the ``seed`` (an int or a ``numpy.random.Generator``):
@@ -93,7 +96,10 @@ from parkplan.world.scenario import Scenario
 from parkplan.world.trajectory import Trajectory
 
 METHODS = ("model", "rrt")
-STOP_RULES = ("paper", "early")
+STOP_RULES = ("paper", "early", "anytime")
+#: The figures of the connection whose path a plan returns (copied from the cheapest, anytime).
+_CONNECTION_FIGURES = ("track_motions", "connected_line", "connected_index", "repair", "shortcut_from",
+                       "shortcut_tightened")
 
 
 @dataclass(frozen=True)
@@ -104,9 +110,9 @@ class PlannerSettings:
     ----------
     method : {"model", "rrt"}
         The model-based planner (Algorithm 5) or basic RRT to the goal point (Algorithm 2).
-    stop : {"paper", "early"}
-        Check for a connection after every batch of ``batch_steps`` (the paper's rule) or stop at
-        the first.
+    stop : {"paper", "early", "anytime"}
+        Check for a connection after every batch of ``batch_steps`` (the paper's rule), stop at
+        the first, or keep the cheapest path until the time budget runs out.
     batch_steps, max_steps : int
         Steps per batch, and the step budget.
     time_limit_s : float
@@ -217,6 +223,8 @@ class PlannerStats(PlanStats):
         Stretches of the path then replaced by cheaper words (:func:`parkplan.planning.shortcut.tighten`).
     path_cost : float or None
         The returned path's cost (:mod:`parkplan.planning.cost`).
+    connections : int
+        Connections whose paths were built and compared (``stop="anytime"``; 0 otherwise).
     """
 
     stop: str = "paper"
@@ -236,6 +244,7 @@ class PlannerStats(PlanStats):
     repair_time_s: float = 0.0
     shortcut_from: int | None = None
     shortcut_tightened: int = 0
+    connections: int = 0
     shortcut_time_s: float = 0.0
     path_cost: float | None = None
 
@@ -403,23 +412,50 @@ class ParkingPlanner:
         return PlanResult(Status.SUCCESS, path, stats, search, self.target, None, self._timed(path, stats))
 
     def _search(self, rng: np.random.Generator, stats: PlannerStats) -> PlanResult:
-        """The RRT search and backtracking, then the join, smoothing and shortcut of one plan."""
-        s = self.settings
+        """The RRT search, then for its connection (``stop="anytime"``: for each, keeping the
+        cheapest) the backtracking, join, smoothing and shortcut of one plan."""
+        best: list = []  # [cost, path, unsmoothed, the connection's own figures]
+        spent = {"building": 0.0, "repair_time_s": 0.0, "shortcut_time_s": 0.0}  # over every connection
+
+        def build(tree: RRTArrays, found: Found) -> None:
+            t0 = time.perf_counter()
+            cand = replace(stats)  # the figures of this connection's path (join, repair, shortcut)
+            path, unsmoothed = self._path_of(tree, found, cand)
+            cost = path_cost(path, self.local.vehicle, self.settings.cost)
+            if not best or cost < best[0]:
+                best[:] = [cost, path, unsmoothed, cand]
+            spent["building"] += time.perf_counter() - t0
+            spent["repair_time_s"] += cand.repair_time_s
+            spent["shortcut_time_s"] += cand.shortcut_time_s
+
         with stats.timed("plan_time_s"):
-            tree, found, status = self._grow(rng, stats)
+            tree, found, status = self._grow(rng, stats, build if self.settings.stop == "anytime" else None)
             nodes = tree.nodes
             search = SearchTree(nodes.poses[: tree.count].copy(), nodes.parent[: tree.count].copy())
-            if status is not Status.SUCCESS:
-                return PlanResult(status, None, stats, search, self.target)
-            rrt_part, line, at = self._rrt_part(tree, found, stats)
-        with stats.timed("smooth_time_s"):
-            path, unsmoothed = self._smoothed(rrt_part, line, at, stats)
-            if s.method == "model" and s.shortcut.enabled:
-                with stats.timed("shortcut_time_s"):
-                    path = self._shortcut(path, stats)
-        stats.path_cost = path_cost(path, self.local.vehicle, s.cost)
+        stats.plan_time_s -= spent["building"]  # counted as smoothing below
+        if status is not Status.SUCCESS:
+            return PlanResult(status, None, stats, search, self.target)
+        if not best:
+            build(tree, found)
+        cost, path, unsmoothed, cand = best
+        for name in _CONNECTION_FIGURES:
+            setattr(stats, name, getattr(cand, name))
+        stats.smooth_time_s += spent.pop("building")
+        for name, seconds in spent.items():
+            setattr(stats, name, seconds)
+        stats.path_cost = cost
         trajectory = self._timed(path, stats)
         return PlanResult(Status.SUCCESS, path, stats, search, self.target, unsmoothed, trajectory)
+
+    def _path_of(self, tree: RRTArrays, found: Found, stats: PlannerStats) -> tuple[Path, Path | None]:
+        """Backtracking, join, smoothing and shortcut of one connection: (path, unsmoothed path)."""
+        s = self.settings
+        rrt_part, line, at = self._rrt_part(tree, found, stats)
+        path, unsmoothed = self._smoothed(rrt_part, line, at, stats)
+        if s.method == "model" and s.shortcut.enabled:
+            with stats.timed("shortcut_time_s"):
+                path = self._shortcut(path, stats)
+        return path, unsmoothed
 
     def _shortcut(self, path: Path, stats: PlannerStats) -> Path:
         """``path`` with its cheapest Reeds-Shepp shortcut into the target tree, if one beats it."""
@@ -451,8 +487,11 @@ class ParkingPlanner:
             int(alternates), n_track, int(s.track_lead), basin_xy, float(s.track_basin_yaw or 0.0),
         )  # fmt: skip
 
-    def _grow(self, rng: np.random.Generator, stats: PlannerStats) -> tuple[RRTArrays, Found, Status]:
-        """Batches of RRT steps until a batch ends connected, or a budget runs out."""
+    def _grow(self, rng: np.random.Generator, stats: PlannerStats,
+              on_connect=None) -> tuple[RRTArrays, Found, Status]:  # fmt: skip
+        """Batches of RRT steps until a batch ends connected, or a budget runs out. With
+        ``on_connect`` (the anytime rule) every batch's connection goes to it and the search goes
+        on until a budget runs out; it succeeds if there was one."""
         s = self.settings
         params = self._growth_params()
         tree = RRTArrays(self.local.start, min(s.batch_steps, s.max_steps) + 1)
@@ -468,16 +507,24 @@ class ParkingPlanner:
             tree.count, ptr, ran = grow(self.checker.model, self.motions, tree.nodes, tree.count, self.packed,
                                         ptr, Draws(choice, samples, smap), params, found)  # fmt: skip
             steps += ran
-            if found.connected:
+            if found.connected and on_connect is None:
                 status = Status.SUCCESS
                 reason = "reached the goal" if s.method == "rrt" else "connected to the target tree"
                 break
+            if found.connected:
+                on_connect(tree, found)
+                stats.connections += 1
+                found = no_connection(params.track_motions)
             if steps >= s.max_steps:
                 status, reason = Status.STEP_BUDGET_EXHAUSTED, f"{miss} within {s.max_steps} steps"
                 break
             if time.perf_counter() - t0 > s.time_limit_s:
                 status, reason = Status.TIME_BUDGET_EXHAUSTED, f"{miss} within {s.time_limit_s:g} s"
                 break
+        if stats.connections:
+            budget = reason.rsplit("within ", 1)[1]
+            status = Status.SUCCESS
+            reason = f"the cheapest of {stats.connections} connections within {budget}"
         stats.rrt_steps, stats.tree_nodes, stats.stop_reason = steps, tree.count, reason
         return tree, found, status
 
