@@ -17,6 +17,7 @@ from parkplan.verify import verify_result
 from parkplan.world.lots import perpendicular_lot
 from parkplan.world.result import PlanResult, PlanStats, Status
 from parkplan.world.scenario import Scenario, load_scenario, scenario_from_dict
+from tests.shared import NO_SHORTCUT
 
 
 def _strict(text: str):
@@ -183,7 +184,8 @@ def test_basic_rrt_reaches_the_goal_rather_than_a_target_tree() -> None:
 
     assert reason(method="rrt", stop="early") == "reached the goal"
     assert reason(method="rrt", max_steps=10) == "goal not reached within 10 steps"
-    assert reason(max_steps=10) == "no connection within 10 steps"
+    assert reason(max_steps=10, shortcut=NO_SHORTCUT) == "no connection within 10 steps"
+    assert reason(max_steps=10) == "connected to the target tree by a Reeds-Shepp expansion"
     assert reason(stop="early") == "connected to the target tree"
 
 

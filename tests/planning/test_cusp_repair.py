@@ -136,7 +136,7 @@ def test_settings_name_the_bad_field(field, value):
 def test_the_cli_summary_says_what_the_repair_did(boxed, tmp_path):
     path = tmp_path / "boxed.json"
     boxed.save(path)
-    out = CliRunner().invoke(main, ["plan", str(path), "--stop", "early", "--seed", "1"])
+    out = CliRunner().invoke(main, ["plan", str(path), "--stop", "early", "--seed", "1", "--no-shortcut"])
     assert out.exit_code == 0, out.output
     line = next(x for x in out.output.splitlines() if x.startswith("repair"))
     assert "following a Hybrid A* route" in line and "->" in line
@@ -159,6 +159,7 @@ def test_it_runs_on_a_shuffle_not_on_a_many_point_turn():
 def test_the_cli_can_leave_the_repair_out(boxed, tmp_path):
     path = tmp_path / "boxed.json"
     boxed.save(path)
-    out = CliRunner().invoke(main, ["plan", str(path), "--stop", "early", "--seed", "1", "--no-repair"])
+    args = ["plan", str(path), "--stop", "early", "--seed", "1", "--no-repair", "--no-shortcut"]
+    out = CliRunner().invoke(main, args)
     assert out.exit_code == 0, out.output
     assert not any(x.startswith("repair") for x in out.output.splitlines())

@@ -11,6 +11,7 @@ import shapely
 
 from parkplan.geometry.collision import CollisionChecker
 from parkplan.planning.planner import ParkingPlanner, PlannerSettings, plan
+from parkplan.planning.shortcut import ShortcutSettings
 from parkplan.verify import verify_result
 from parkplan.world.lots import echelon_lot, parallel_lot, perpendicular_lot
 from parkplan.world.result import SOURCE_RRT, SOURCE_SHORTCUT, SOURCE_TREE, Status
@@ -107,7 +108,8 @@ def test_basic_rrt_reaches_goal_from_the_slot_mouth():
 
 
 def test_step_budget_is_reported():
-    r = plan(perpendicular_lot(), PlannerSettings(stop="early", max_steps=50, batch_steps=25), seed=0)
+    settings = PlannerSettings(stop="early", max_steps=50, batch_steps=25, shortcut=NO_SHORTCUT)
+    r = plan(perpendicular_lot(), settings, seed=0)
     assert r.status is Status.STEP_BUDGET_EXHAUSTED
     assert r.path is None
     assert r.stats.rrt_steps == 50
@@ -115,9 +117,21 @@ def test_step_budget_is_reported():
 
 
 def test_time_budget_is_reported():
-    r = plan(perpendicular_lot(), PlannerSettings(stop="paper", time_limit_s=1e-6, batch_steps=10), seed=0)
+    settings = PlannerSettings(stop="paper", time_limit_s=1e-6, batch_steps=10, shortcut=NO_SHORTCUT)
+    r = plan(perpendicular_lot(), settings, seed=0)
     assert r.status is Status.TIME_BUDGET_EXHAUSTED
     assert r.stats.rrt_steps == 10
+
+
+def test_a_reeds_shepp_expansion_connects_where_the_rrt_has_not_yet():
+    # 10 steps reach no target-tree pose; from the nodes they added a word into the tree is free.
+    sc = perpendicular_lot()
+    r = plan(sc, PlannerSettings(max_steps=10), seed=0)
+    assert r.success and r.stats.rrt_steps == 10
+    assert r.stats.stop_reason.endswith("by a Reeds-Shepp expansion")
+    assert verify_result(sc, r).ok
+    off = plan(sc, PlannerSettings(max_steps=10, shortcut=ShortcutSettings(expand_nodes=0)), seed=0)
+    assert off.status is Status.STEP_BUDGET_EXHAUSTED
 
 
 def test_invalid_start_and_goal_are_statuses():
@@ -200,7 +214,8 @@ def test_next_nearest_retry_unsticks_a_long_route() -> None:
     sc = perpendicular_lot(neighbours=22, start=(-50.0, 3.25, 0.0))
     steps = {}
     for alt in (0, 1):
-        planner = ParkingPlanner(sc, PlannerSettings(stop="early", nearest_alternates=alt))
+        settings = PlannerSettings(stop="early", nearest_alternates=alt, shortcut=NO_SHORTCUT)
+        planner = ParkingPlanner(sc, settings)
         results = [planner.plan(seed) for seed in range(4)]
         assert all(r.success and verify_result(sc, r).ok for r in results)
         steps[alt] = np.median([r.stats.rrt_steps for r in results])

@@ -12,6 +12,7 @@ from parkplan.planning.connection import tail_free
 from parkplan.planning.planner import ParkingPlanner, PlannerSettings
 from parkplan.planning.rrt import RRTArrays
 from parkplan.world.lots import builtin_scenario
+from tests.shared import NO_SHORTCUT
 
 
 def test_reserve_keeps_the_tree_and_grows_geometrically() -> None:
@@ -71,8 +72,8 @@ def test_tracking_join_connects_where_the_rigid_rest_collides() -> None:
     from parkplan.verify import verify_result
 
     sc = builtin_scenario("perpendicular")
-    rigid = ParkingPlanner(sc, PlannerSettings(stop="early", track_motions=0)).plan(28)
-    tracked = ParkingPlanner(sc, PlannerSettings(stop="early")).plan(28)
+    rigid = ParkingPlanner(sc, PlannerSettings(stop="early", track_motions=0, shortcut=NO_SHORTCUT)).plan(28)
+    tracked = ParkingPlanner(sc, PlannerSettings(stop="early", shortcut=NO_SHORTCUT)).plan(28)
     assert rigid.stats.rrt_steps > 1000 and rigid.stats.track_motions == 0
     assert tracked.stats.rrt_steps < rigid.stats.rrt_steps and tracked.stats.track_motions > 0
     assert verify_result(sc, tracked).ok and verify_result(sc, rigid).ok

@@ -195,5 +195,6 @@ def test_anytime_stops_at_its_time_budget_and_fails_only_without_any_connection(
     r = ParkingPlanner(sc, PlannerSettings(stop="anytime", time_limit_s=0.2)).plan(0)
     assert r.success and r.stats.connections >= 1
     assert r.stats.plan_time_s + r.stats.smooth_time_s < 0.2 + 1.5  # it stops: one batch and path past it
-    few = ParkingPlanner(sc, PlannerSettings(stop="anytime", max_steps=20, time_limit_s=5.0)).plan(0)
+    few = ParkingPlanner(sc, PlannerSettings(stop="anytime", max_steps=20, time_limit_s=5.0,
+                                             shortcut=NO_SHORTCUT)).plan(0)
     assert few.status is Status.STEP_BUDGET_EXHAUSTED and few.stats.connections == 0

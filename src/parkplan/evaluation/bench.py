@@ -207,14 +207,18 @@ _register_builtin_methods()
 
 def resolve_scenarios(targets: Iterable[str], tpcap_dir: str | None = None) -> dict[str, Scenario]:
     """Scenarios by label: built-in names keep their name, files are labelled by their path as
-    given, TPCAP cases from ``tpcap_dir`` (every ``CaseN.csv``) by their case name.
+    given, TPCAP cases from ``tpcap_dir`` (every ``CaseN.csv``) by their case name, and
+    ``random:KIND:N[:SEED]`` gives N generated lots (:func:`generated_lots`) labelled by their name.
 
     Raises
     ------
     ValueError
         If a target cannot be loaded, ``tpcap_dir`` holds no case, or two labels coincide.
     """
-    pairs = [(t, load_source(t)) for t in targets]
+    pairs = []
+    for t in targets:
+        made = generated_lots(t) if t.startswith("random:") else None
+        pairs += [(sc.name, sc) for sc in made] if made is not None else [(t, load_source(t))]
     if tpcap_dir is not None:
         from parkplan.world.tpcap import find_cases, tpcap_scenario
 
@@ -230,6 +234,61 @@ def resolve_scenarios(targets: Iterable[str], tpcap_dir: str | None = None) -> d
     if not out:
         raise ValueError("no scenario given")
     return out
+
+
+def generated_lots(spec: str) -> list[Scenario]:
+    """The lots of a ``random:KIND:N[:SEED]`` spec (:func:`parkplan.world.generate.lots`; seed 0
+    unless given), named ``random-KIND-SEED-i``."""
+    from parkplan.world.generate import KINDS, lots
+
+    parts = spec.split(":")
+    kind = parts[1] if len(parts) > 1 else ""
+    if len(parts) not in (3, 4) or kind not in KINDS or not all(p.isdigit() for p in parts[2:]):
+        raise ValueError(f"{spec}: a generated set is random:KIND:N or random:KIND:N:SEED, KIND one of "
+                         f"{', '.join(KINDS)}, N and SEED non-negative integers")  # fmt: skip
+    return lots(kind, int(parts[2]), int(parts[3]) if len(parts) == 4 else 0)
+
+
+def generated_rows(records: Sequence[dict], methods: Sequence[str]) -> list[dict]:
+    """One row per generated kind (labels ``random-KIND-...``) and method: lots, successes,
+    failures by status, and medians of time, length and direction changes over the successes."""
+    kinds = sorted({r["scenario"].split("-")[1] for r in records if r["scenario"].startswith("random-")})
+    rows = []
+    for kind in kinds:
+        for m in methods:
+            recs = [r for r in records if r["scenario"].startswith(f"random-{kind}-") and r["method"] == m]
+            ok = [r for r in recs if r["success"]]
+            rows.append({
+                "kind": kind, "method": m, "trials": len(recs), "lots": len({r["scenario"] for r in recs}),
+                "successes": len(ok), "failures": dict(Counter(_why(r) for r in recs if not r["success"])),
+                "median_time_s": _median(_column(ok, "total_time_s")),
+                "path_length_m": _median(_column(ok, "path_length_m")),
+                "cusps": _median(_column(ok, "cusps")),
+            })  # fmt: skip
+    return rows
+
+
+def _why(record: dict) -> str:
+    """A failed trial's status; "unverified" when the planner reported success."""
+    return "unverified" if record["status"] == "success" else str(record["status"])
+
+
+def _generated_section(summary: dict) -> list[str]:
+    rows = summary.get("generated")
+    if not rows:
+        return []
+    lines = ["## Generated lots", "",
+             "Lots of parkplan.world.generate, summed up per kind; time (total, target tree included), "
+             "length and direction changes are medians over the successes.", "",
+             "| kind | method | lots | success | median time [s] | length [m] | cusps | failures |",
+             "|" + "---|" * 8]  # fmt: skip
+    for r in rows:
+        fails = ", ".join(f"{k} {v}" for k, v in sorted(r["failures"].items())) or "–"
+        rate = 100 * r["successes"] / r["trials"] if r["trials"] else 0.0
+        lines.append(f"| {r['kind']} | {r['method']} | {r['lots']} | {r['successes']}/{r['trials']} "
+                     f"({rate:.1f} %) | {_f(r['median_time_s'], '.3f')} | {_f(r['path_length_m'], '.1f')} "
+                     f"| {_f(r['cusps'], '.0f')} | {fails} |")  # fmt: skip
+    return [*lines, ""]
 
 
 # ------------------------------------------------------------------------------------ trials
@@ -706,6 +765,7 @@ def render_markdown(summary: dict) -> str:
         "paper (Feng et al., Table 1, C++) has the row. Time is the planner's total time per trial "
         "(collision model and target tree included); the last column leaves out that one-off set-up.", "",
         *_tpcap_section(summary),
+        *_generated_section(summary),
         "## Table 1: steps and time", "", *_table1(summary["cells"]), "",
         "## Failures", "", *_failures(summary["cells"]), "",
         "## Ratios to the model-based planner", "",
@@ -872,6 +932,8 @@ def build_summary(records: Sequence[dict], scenarios: Iterable[str], methods: Se
         "cells": cells,
         "ratios": ratios(cells),
         **({"tpcap": tpcap_rows(records, tpcap, methods)} if tpcap else {}),
+        **({"generated": generated_rows(records, methods)}
+           if any(r["scenario"].startswith("random-") for r in records) else {}),
     })  # fmt: skip
 
 

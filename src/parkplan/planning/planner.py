@@ -417,10 +417,10 @@ class ParkingPlanner:
         best: list = []  # [cost, path, unsmoothed, the connection's own figures]
         spent = {"building": 0.0, "repair_time_s": 0.0, "shortcut_time_s": 0.0}  # over every connection
 
-        def build(tree: RRTArrays, found: Found) -> None:
+        def build(tree: RRTArrays, found: Found, expansion: tuple | None) -> None:
             t0 = time.perf_counter()
             cand = replace(stats)  # the figures of this connection's path (join, repair, shortcut)
-            path, unsmoothed = self._path_of(tree, found, cand)
+            path, unsmoothed = self._path_of(tree, found, expansion, cand)
             cost = path_cost(path, self.local.vehicle, self.settings.cost)
             if not best or cost < best[0]:
                 best[:] = [cost, path, unsmoothed, cand]
@@ -429,14 +429,15 @@ class ParkingPlanner:
             spent["shortcut_time_s"] += cand.shortcut_time_s
 
         with stats.timed("plan_time_s"):
-            tree, found, status = self._grow(rng, stats, build if self.settings.stop == "anytime" else None)
+            anytime = build if self.settings.stop == "anytime" else None
+            tree, found, status, expansion = self._grow(rng, stats, anytime)
             nodes = tree.nodes
             search = SearchTree(nodes.poses[: tree.count].copy(), nodes.parent[: tree.count].copy())
         stats.plan_time_s -= spent["building"]  # counted as smoothing below
         if status is not Status.SUCCESS:
             return PlanResult(status, None, stats, search, self.target)
         if not best:
-            build(tree, found)
+            build(tree, found, expansion)
         cost, path, unsmoothed, cand = best
         for name in _CONNECTION_FIGURES:
             setattr(stats, name, getattr(cand, name))
@@ -447,11 +448,16 @@ class ParkingPlanner:
         trajectory = self._timed(path, stats)
         return PlanResult(Status.SUCCESS, path, stats, search, self.target, unsmoothed, trajectory)
 
-    def _path_of(self, tree: RRTArrays, found: Found, stats: PlannerStats) -> tuple[Path, Path | None]:
-        """Backtracking, join, smoothing and shortcut of one connection: (path, unsmoothed path)."""
+    def _path_of(self, tree: RRTArrays, found: Found, expansion: tuple | None,
+                 stats: PlannerStats) -> tuple[Path, Path | None]:  # fmt: skip
+        """Backtracking, join, smoothing and shortcut of one connection (of the growth kernel, or a
+        Reeds-Shepp ``expansion``): (path, unsmoothed path)."""
         s = self.settings
-        rrt_part, line, at = self._rrt_part(tree, found, stats)
-        path, unsmoothed = self._smoothed(rrt_part, line, at, stats)
+        if expansion is not None:
+            path, unsmoothed = self._expanded(tree, expansion, stats), None
+        else:
+            rrt_part, line, at = self._rrt_part(tree, found, stats)
+            path, unsmoothed = self._smoothed(rrt_part, line, at, stats)
         if s.method == "model" and s.shortcut.enabled:
             with stats.timed("shortcut_time_s"):
                 path = self._shortcut(path, stats)
@@ -461,8 +467,7 @@ class ParkingPlanner:
         """``path`` with its cheapest Reeds-Shepp shortcut into the target tree, if one beats it."""
         s, v = self.settings, self.local.vehicle
         n_rrt = int(np.count_nonzero(path.source == SOURCE_RRT))
-        hard = self.checker.model
-        models = (hard._replace(body=hard.body + np.array([0.0, 0.0, 0.0, s.soft_margin])), hard)
+        models = self._margins()
         found = shortcut.search(path, n_rrt, self.entries, models, v, s.shortcut, s.cost)
         if found is not None:
             stats.shortcut_from = found.at
@@ -488,7 +493,7 @@ class ParkingPlanner:
         )  # fmt: skip
 
     def _grow(self, rng: np.random.Generator, stats: PlannerStats,
-              on_connect=None) -> tuple[RRTArrays, Found, Status]:  # fmt: skip
+              on_connect=None) -> tuple[RRTArrays, Found, Status, tuple | None]:  # fmt: skip
         """Batches of RRT steps until a batch ends connected, or a budget runs out. With
         ``on_connect`` (the anytime rule) every batch's connection goes to it and the search goes
         on until a budget runs out; it succeeds if there was one."""
@@ -504,15 +509,19 @@ class ParkingPlanner:
             tree.reserve(n)
             choice = rng.random(n)
             samples, smap = self.region.draw_deferred(rng, (n, s.sample_tries))
+            before = tree.count
             tree.count, ptr, ran = grow(self.checker.model, self.motions, tree.nodes, tree.count, self.packed,
                                         ptr, Draws(choice, samples, smap), params, found)  # fmt: skip
             steps += ran
-            if found.connected and on_connect is None:
+            expansion = None if found.connected else self._expand(tree, before)
+            connected = found.connected or expansion is not None
+            if connected and on_connect is None:
                 status = Status.SUCCESS
                 reason = "reached the goal" if s.method == "rrt" else "connected to the target tree"
+                reason += " by a Reeds-Shepp expansion" if expansion is not None else ""
                 break
-            if found.connected:
-                on_connect(tree, found)
+            if connected:
+                on_connect(tree, found, expansion)
                 stats.connections += 1
                 found = no_connection(params.track_motions)
             if steps >= s.max_steps:
@@ -526,7 +535,40 @@ class ParkingPlanner:
             status = Status.SUCCESS
             reason = f"the cheapest of {stats.connections} connections within {budget}"
         stats.rrt_steps, stats.tree_nodes, stats.stop_reason = steps, tree.count, reason
-        return tree, found, status
+        return tree, found, status, expansion
+
+    def _expand(self, tree: RRTArrays, first: int) -> tuple[int, shortcut.Found] | None:
+        """After a batch without a connection: Reeds-Shepp words from up to ``expand_nodes`` of the
+        nodes it added (evenly spaced, nearest the goal first) into the target tree; the first free
+        one as (node, word), or None."""
+        s = self.settings
+        n = s.shortcut.expand_nodes
+        if s.method != "model" or not s.shortcut.enabled or n == 0 or tree.count <= first:
+            return None
+        picks = np.unique(np.linspace(first, tree.count - 1, num=min(n, tree.count - first)).astype(np.int64))
+        poses = tree.nodes.poses[picks]
+        picks = picks[np.argsort(np.hypot(poses[:, 0], poses[:, 1]), kind="stable")]  # the goal is at 0
+        hit = shortcut.expand(tree.nodes.poses[picks], self.entries, self._margins(), self.local.vehicle,
+                              s.shortcut, s.cost)  # fmt: skip
+        return None if hit is None else (int(picks[hit[0]]), hit[1])
+
+    def _margins(self):
+        """The collision models with the soft margin and with the hard one."""
+        hard = self.checker.model
+        return hard._replace(body=hard.body + np.array([0.0, 0.0, 0.0, self.settings.soft_margin])), hard
+
+    def _expanded(self, tree: RRTArrays, expansion: tuple, stats: PlannerStats) -> Path:
+        """The RRT branch to the expanded node, its Reeds-Shepp word and the target line's rest."""
+        node, word = expansion
+        idx = tree.branch(node)
+        nodes, v = tree.nodes, self.local.vehicle
+        kap = self.motions.kappa[nodes.steer[idx[1:]]]
+        n = len(idx) - 1
+        branch = Path(poses=nodes.poses[idx].copy(), directions=nodes.direction[idx[1:]].astype(np.int64),
+                      steering=np.arctan(kap * v.wheelbase), source=np.full(n, SOURCE_RRT))  # fmt: skip
+        pk, j = self.packed, word.entry
+        stats.connected_line, stats.connected_index = int(pk.conn_line[j]), int(pk.conn_index[j])
+        return shortcut.apply(branch, word._replace(at=n), self.packed, v)
 
     def _rrt_part(self, tree: RRTArrays, found: Found, stats: PlannerStats):
         """Backtracking: the RRT's motions from the start to the connected node, with a tracking

@@ -64,6 +64,10 @@ class ShortcutSettings:
         Words tested for collision per pose, cheapest first.
     entry_every : int
         Entries ranked first: every n-th connection candidate (then the neighbours of the best).
+    expand_nodes : int
+        After an RRT batch without a connection, the nodes it added (at most this many, evenly
+        spaced) from which Reeds-Shepp words into the target tree are tried, as Hybrid A*'s
+        analytic expansion is (0: never).
     radius_scale : float
         The words' turning radius, in units of the car's least turning radius (>= 1).
     probe : float
@@ -75,6 +79,7 @@ class ShortcutSettings:
     max_from: int = setting(8, integer(1))
     max_checks: int = setting(64, integer(1))
     entry_every: int = setting(10, integer(1))
+    expand_nodes: int = setting(16, integer(0))
     radius_scale: float = setting(1.25, positive)
     probe: float = setting(0.5, positive)
 
@@ -305,6 +310,20 @@ def search(path: Path, n_rrt: int, ent: Entries, models: tuple[CollisionModel, .
     return None
 
 
+def expand(poses: np.ndarray, ent: Entries, models: tuple[CollisionModel, ...], vehicle: Vehicle,
+           settings: ShortcutSettings, cost: CostSettings) -> tuple[int, Found] | None:  # fmt: skip
+    """Hybrid A*'s analytic expansion from RRT nodes: the first of ``poses`` (in order) with a free
+    word into the target tree, and that word (every ``entry_every``-th entry ranked, no path kept
+    before it), as (index into ``poses``, word); None if none has one."""
+    q = _Query(ent, models, vehicle, vehicle.min_turning_radius * settings.radius_scale, settings, cost)
+    coarse = np.arange(0, ent.poses.shape[0], settings.entry_every)
+    for i, pose in enumerate(poses):
+        found = _cheapest(q, 0, pose, np.zeros(5), coarse, np.inf)
+        if found is not None:
+            return i, found
+    return None
+
+
 def apply(path: Path, found: Found, packed: PackedTargetTree, vehicle: Vehicle) -> Path:
     """``path`` up to pose ``found.at``, the word, then the entry's line to its parked pose."""
     line, index = int(packed.conn_line[found.entry]), int(packed.conn_index[found.entry])
@@ -320,7 +339,9 @@ def splice(path: Path, found: Found, rest: Path, vehicle: Vehicle) -> Path:
     kap, ds = word_motions(found.kinds, found.lengths, found.radius, vehicle.step)
     at = found.at
     word_poses = replay_arcs(np.ascontiguousarray(path.poses[at]), kap, ds)[1:]
-    word_poses[-1] = rest.poses[0]  # the word ends there exactly, up to rounding
+    if len(word_poses):
+        word_poses[-1] = rest.poses[0]  # the word ends there exactly, up to rounding
+    # else the rest starts where the path is (a loop back to the same pose, dropped whole)
     poses = np.vstack((path.poses[: at + 1], word_poses, rest.poses[1:]))
     dirs = np.concatenate((path.directions[:at], np.where(ds > 0, 1, -1), rest.directions)).astype(np.int64)
     steering = np.concatenate((path.steering[:at], np.arctan(kap * vehicle.wheelbase), rest.steering))
