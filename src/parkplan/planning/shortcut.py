@@ -102,14 +102,21 @@ class Entries(NamedTuple):
 
 def entries(packed: PackedTargetTree, step: float, vehicle: Vehicle, cost: CostSettings) -> Entries:
     """:class:`Entries` of a packed target tree whose lines move ``step`` per motion."""
-    n_lines, width = packed.line_dirs.shape
+    rest = _line_runs(packed.line_dirs, packed.line_kappas, packed.line_len, step, vehicle.wheelbase,
+                      _limits(vehicle, cost))  # fmt: skip
+    return Entries(packed.conn_poses, packed.conn_line, rest[packed.conn_line, packed.conn_index])
+
+
+@njit(cache=True)
+def _line_runs(line_dirs, line_kappas, line_len, step, wheelbase, limits) -> np.ndarray:
+    """:func:`suffix_runs` of every line, (L, P, 5)."""
+    n_lines, width = line_dirs.shape
     rest = np.zeros((n_lines, width + 1, 5))
     for line in range(n_lines):
-        m = int(packed.line_len[line]) - 1
-        steer = np.arctan(packed.line_kappas[line, :m] * vehicle.wheelbase)
-        dirs = packed.line_dirs[line, :m]
-        rest[line, : m + 1] = suffix_runs(dirs, np.full(m, step), steer, _limits(vehicle, cost))
-    return Entries(packed.conn_poses, packed.conn_line, rest[packed.conn_line, packed.conn_index])
+        m = line_len[line] - 1
+        steer = np.arctan(line_kappas[line, :m] * wheelbase)
+        rest[line, : m + 1] = suffix_runs(line_dirs[line, :m], np.full(m, step), steer, limits)
+    return rest
 
 
 def _limits(vehicle: Vehicle, cost: CostSettings) -> np.ndarray:
