@@ -8,7 +8,9 @@ seeds each), Hybrid A* on each lot, and the 20 TPCAP cases at 0.75 rad x 2 seeds
 
 Run ``python benchmarks/fingerprint.py --out before.json`` on the old code, then
 ``python benchmarks/fingerprint.py --compare before.json`` on the new: it prints how many problems
-differ and exits 1 if any does.
+differ and exits 1 if any does. ``--no-shortcut`` plans with the Reeds-Shepp shortcuts and
+expansions off (:mod:`parkplan.planning.shortcut`): the paper's pipeline alone, to compare with
+fingerprints of code that had none.
 """
 
 from __future__ import annotations
@@ -51,17 +53,18 @@ def fingerprint(result: parkplan.PlanResult) -> dict:
     return out
 
 
-def problems(seeds: int = 40):
+def problems(seeds: int = 40, shortcut: bool = True):
     """(label, callable giving a PlanResult) of every fingerprinted problem."""
+    sc_off = {} if shortcut else {"shortcut": parkplan.ShortcutSettings(enabled=False)}
     for name in parkplan.BUILTIN_LOTS:
         sc = parkplan.builtin_scenario(name)
         for stop in ("paper", "early"):
             for seed in range(seeds):
                 yield f"{name}/{stop}/{seed}", lambda sc=sc, stop=stop, seed=seed: parkplan.plan(
-                    sc, parkplan.PlannerSettings(stop=stop), seed=seed)
+                    sc, parkplan.PlannerSettings(stop=stop, **sc_off), seed=seed)
         for seed in range(5):
             yield f"{name}/rrt/{seed}", lambda sc=sc, seed=seed: parkplan.plan(
-                sc, parkplan.PlannerSettings(method="rrt", stop="early"), seed=seed)
+                sc, parkplan.PlannerSettings(method="rrt", stop="early", **sc_off), seed=seed)
         yield f"{name}/hybrid-astar", lambda sc=sc: parkplan.plan_hybrid_astar(sc)
     if not TPCAP_DIR.is_dir():
         print(f"no TPCAP cases at {TPCAP_DIR}: built-in lots only", file=sys.stderr)
@@ -70,7 +73,8 @@ def problems(seeds: int = 40):
         sc = parkplan.tpcap_scenario(path)
         sc = replace(sc, vehicle=replace(sc.vehicle, max_steer_deg=math.degrees(0.75)))
         for seed in range(2):
-            yield f"{path.stem}/paper/{seed}", lambda sc=sc, seed=seed: parkplan.plan(sc, seed=seed)
+            yield f"{path.stem}/paper/{seed}", lambda sc=sc, seed=seed: parkplan.plan(
+                sc, parkplan.PlannerSettings(**sc_off), seed=seed)
 
 
 def main() -> None:
@@ -78,8 +82,9 @@ def main() -> None:
     ap.add_argument("--out", help="write the fingerprints (JSON) here")
     ap.add_argument("--compare", help="compare with fingerprints written before")
     ap.add_argument("--seeds", type=int, default=40, help="seeds per built-in lot and stopping rule")
+    ap.add_argument("--no-shortcut", action="store_true", help="the paper's pipeline alone")
     args = ap.parse_args()
-    got = {label: fingerprint(run()) for label, run in problems(args.seeds)}
+    got = {label: fingerprint(run()) for label, run in problems(args.seeds, not args.no_shortcut)}
     if args.out:
         Path(args.out).write_text(json.dumps(got, indent=0, sort_keys=True))
     print(f"{len(got)} problems fingerprinted")

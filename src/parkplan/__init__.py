@@ -19,7 +19,8 @@ True
 
 The layers, each a subpackage: :mod:`parkplan.geometry` (poses, the car, collision, point
 pursuit), :mod:`parkplan.world` (scenarios, lots, TPCAP cases, results), :mod:`parkplan.planning`
-(the model-based planner: target trees, RRT, smoothing), :mod:`parkplan.trajectory` (time,
+(the model-based planner: target trees, RRT, smoothing, Reeds-Shepp shortcuts, the path cost),
+:mod:`parkplan.trajectory` (time,
 speed and steering rate along any planner's path), :mod:`parkplan.baselines` (Hybrid A*, OMPL),
 :mod:`parkplan.evaluation` (benchmark, figures), :mod:`parkplan.viz` (plots);
 :mod:`parkplan.verify` checks any path and trajectory without trusting a planner.
@@ -29,9 +30,11 @@ from importlib.metadata import PackageNotFoundError, version
 
 from parkplan.baselines.hybrid_astar import HybridAStarSettings, plan_hybrid_astar
 from parkplan.geometry.vehicle import TPCAP_VEHICLE, Vehicle
+from parkplan.planning.cost import CostSettings, path_cost
 from parkplan.planning.cusp_repair import RepairSettings
 from parkplan.planning.planner import ParkingPlanner, PlannerSettings, PlannerStats, plan, warm_up
 from parkplan.planning.region import RegionSettings
+from parkplan.planning.shortcut import ShortcutSettings
 from parkplan.planning.smoothing import SmoothingSettings
 from parkplan.planning.target_tree import TargetTree, TreeSettings
 from parkplan.trajectory.stage import TrajectorySettings, make_trajectory, trajectory_of
@@ -43,6 +46,8 @@ from parkplan.verify import (
     verify_trajectory,
 )
 from parkplan.world.classify import ClassifySettings, SlotClass, classify
+from parkplan.world.generate import LotRanges, random_lot
+from parkplan.world.generate import lots as random_lots
 from parkplan.world.lots import BUILTIN_LOTS, builtin_scenario, echelon_lot, parallel_lot, perpendicular_lot
 from parkplan.world.result import Path, PlanResult, PlanStats, SearchTree, Status
 from parkplan.world.scenario import Scenario, ScenarioError, load_scenario
@@ -59,7 +64,9 @@ __all__ = [
     "BUILTIN_LOTS",
     "TPCAP_VEHICLE",
     "ClassifySettings",
+    "CostSettings",
     "HybridAStarSettings",
+    "LotRanges",
     "ParkingPlanner",
     "Path",
     "PlanResult",
@@ -71,6 +78,7 @@ __all__ = [
     "Scenario",
     "ScenarioError",
     "SearchTree",
+    "ShortcutSettings",
     "SlotClass",
     "SmoothingSettings",
     "Status",
@@ -89,9 +97,12 @@ __all__ = [
     "load_source",
     "make_trajectory",
     "parallel_lot",
+    "path_cost",
     "perpendicular_lot",
     "plan",
     "plan_hybrid_astar",
+    "random_lot",
+    "random_lots",
     "tpcap_scenario",
     "trajectory_of",
     "verify_path",
