@@ -47,6 +47,7 @@ from parkplan.checks import instance_of, integer, positive, setting, validate  #
 from parkplan.geometry.collision import CollisionChecker  # noqa: E402
 from parkplan.geometry.poses import wrap_array  # noqa: E402
 from parkplan.planning.planner import PlannerSettings, plan  # noqa: E402
+from parkplan.planning.shortcut import ShortcutSettings  # noqa: E402
 from parkplan.viz.plotting import (  # noqa: E402
     FORWARD,
     REVERSE,
@@ -90,8 +91,9 @@ class FigureBudget:
         How deep [m] the B-spline must cut into an obstacle for fig7's example.
     """
 
-    model: PlannerSettings = setting(rule=instance_of(PlannerSettings),
-                                     factory=lambda: PlannerSettings(max_steps=20_000, time_limit_s=30.0))
+    # The paper's figures show the paper's pipeline: without the Reeds-Shepp shortcuts.
+    model: PlannerSettings = setting(rule=instance_of(PlannerSettings), factory=lambda: PlannerSettings(
+        max_steps=20_000, time_limit_s=30.0, shortcut=ShortcutSettings(enabled=False)))
     rrt: PlannerSettings = setting(
         rule=instance_of(PlannerSettings),
         factory=lambda: PlannerSettings(method="rrt", max_steps=60_000, time_limit_s=60.0),
@@ -111,7 +113,7 @@ class FigureBudget:
     def quick(cls) -> FigureBudget:
         """Tiny budgets: every figure is drawn within seconds (for tests), runs may fail."""
         return cls(
-            model=PlannerSettings(max_steps=4000, time_limit_s=5.0),
+            model=PlannerSettings(max_steps=4000, time_limit_s=5.0, shortcut=ShortcutSettings(enabled=False)),
             rrt=PlannerSettings(method="rrt", max_steps=2000, time_limit_s=5.0),
             tries=1,
             smooth_tries=2,
