@@ -807,6 +807,15 @@ def motion_free(
 
 
 @njit(cache=True)
+def arcs_free(model: CollisionModel, poses: np.ndarray, kappa: np.ndarray, s: np.ndarray) -> np.ndarray:
+    """Is each arc (``kappa[i]``, signed length ``s[i]``) from ``poses[i]`` free (:func:`motion_free`)?"""
+    out = np.empty(s.shape[0], dtype=np.bool_)
+    for i in range(s.shape[0]):
+        out[i] = motion_free(model, poses[i, 0], poses[i, 1], poses[i, 2], kappa[i], s[i])
+    return out
+
+
+@njit(cache=True)
 def motion_exact(
     model: CollisionModel, x: float, y: float, yaw: float, kappa: float, s: float, start_free: bool, n: int,
     grow: float,

@@ -28,7 +28,7 @@ import numpy as np
 from numba import njit
 
 from parkplan.checks import flag, integer, positive, setting, validate
-from parkplan.geometry.collision import CollisionModel, motion_free
+from parkplan.geometry.collision import CollisionModel, arcs_free
 from parkplan.geometry.poses import wrap
 from parkplan.geometry.reeds_shepp import (
     MAX_PIECES,
@@ -423,12 +423,4 @@ def _motions_free(model: CollisionModel, path: Path, vehicle: Vehicle) -> np.nda
     """Is each motion of ``path`` free in ``model``?"""
     kappa = np.tan(path.steering) / vehicle.wheelbase
     s = path.directions * arc_lengths(path.poses)
-    return _arcs_free(model, np.ascontiguousarray(path.poses), kappa, s)
-
-
-@njit(cache=True)
-def _arcs_free(model: CollisionModel, poses: np.ndarray, kappa: np.ndarray, s: np.ndarray) -> np.ndarray:
-    out = np.empty(s.shape[0], dtype=np.bool_)
-    for i in range(s.shape[0]):
-        out[i] = motion_free(model, poses[i, 0], poses[i, 1], poses[i, 2], kappa[i], s[i])
-    return out
+    return arcs_free(model, np.ascontiguousarray(path.poses), kappa, s)

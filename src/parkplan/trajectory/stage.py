@@ -26,7 +26,7 @@ import numpy as np
 from numba import njit
 
 from parkplan.checks import flag, integer, non_negative, one_of, positive, setting, validate
-from parkplan.geometry.collision import CollisionModel, motion_free
+from parkplan.geometry.collision import CollisionModel, arcs_free, motion_free
 from parkplan.geometry.poses import compose, inverse
 from parkplan.geometry.replay import replay_arcs
 from parkplan.geometry.vehicle import Vehicle
@@ -142,14 +142,6 @@ def body_reach(vehicle: Vehicle) -> float:
     """Distance from the rear axle to the body's farthest corner [m]."""
     front = vehicle.length - vehicle.rear_overhang
     return math.hypot(max(front, vehicle.rear_overhang), 0.5 * vehicle.width)
-
-
-@njit(cache=True)
-def _free_steps(model: CollisionModel, poses: np.ndarray, kappa: np.ndarray, s: np.ndarray) -> np.ndarray:
-    out = np.empty(s.shape[0], dtype=np.bool_)
-    for k in range(s.shape[0]):
-        out[k] = motion_free(model, poses[k, 0], poses[k, 1], poses[k, 2], kappa[k], s[k])
-    return out
 
 
 @njit(cache=True)
@@ -278,7 +270,7 @@ def refine(path: Path, model: CollisionModel, vehicle: Vehicle, settings: Trajec
         return None
     new_p = replay_arcs(poses[0], new_k, new_s)
     kept = np.flatnonzero(~checked)
-    if kept.size and not _free_steps(model, new_p[kept], new_k[kept], new_s[kept]).all():
+    if kept.size and not arcs_free(model, new_p[kept], new_k[kept], new_s[kept]).all():
         return None
     dirs = np.where(new_s > 0, 1, -1).astype(np.int64)
     return Path(new_p, dirs, np.arctan(new_k * vehicle.wheelbase), np.zeros(len(dirs), dtype=np.int64))
@@ -328,7 +320,7 @@ def land(path: Path, traj: Trajectory, model: CollisionModel, vehicle: Vehicle,
         if not ok:
             return traj
         new_p = np.vstack((poses[:c], replay_arcs(poses[c], k, seg)))
-        if not _free_steps(model, np.ascontiguousarray(new_p[c:]), k, seg).all():
+        if not arcs_free(model, np.ascontiguousarray(new_p[c:]), k, seg).all():
             return traj
         dirs = np.r_[path.directions[:c], np.where(seg > 0, 1, -1)].astype(np.int64)
         steer = np.r_[path.steering[:c], np.arctan(k * vehicle.wheelbase)]
