@@ -270,3 +270,25 @@ def test_turns_of_a_few_nanoradians_at_rest_keep_the_steering_rate_limit_exactly
         tr = time_path(path, parkplan.ParkingPlanner(sc).checker.model, v, settings)
         assert np.abs(tr.steer_rate).max() <= v.max_steer_rate
         assert verify_trajectory(sc, tr).ok
+
+
+def test_a_path_with_a_micrometre_step_is_timed_without_the_pass_and_verifies() -> None:
+    # Paths rebuilt from OMPL's states can hold a step of a micrometre (TPCAP case 14, AORRTC seed 0);
+    # the steering pass divides by the step lengths, so such a path is timed as it is.
+    sc = parkplan.builtin_scenario("echelon")
+    path = parkplan.plan(sc, seed=0).path
+    i = path.n_steps // 2
+    kappa = np.tan(path.steering[i]) / sc.vehicle.wheelbase
+    ds = np.hypot(*(path.poses[i + 1, :2] - path.poses[i, :2]))  # about 0.1 m, turned by little
+    x, y, yaw = path.poses[i]
+    tiny = 1e-6 * path.directions[i]
+    if abs(kappa) > 1e-12:
+        mid = (x + (math.sin(yaw + kappa * tiny) - math.sin(yaw)) / kappa,
+               y - (math.cos(yaw + kappa * tiny) - math.cos(yaw)) / kappa, yaw + kappa * tiny)
+    else:
+        mid = (x + tiny * math.cos(yaw), y + tiny * math.sin(yaw), yaw)
+    assert ds > 0.05
+    split = Path(np.insert(path.poses, i + 1, mid, axis=0), np.insert(path.directions, i, path.directions[i]),
+                 np.insert(path.steering, i, path.steering[i]), np.insert(path.source, i, path.source[i]))
+    tr = parkplan.trajectory_of(sc, split)
+    assert verify_trajectory(sc, tr).ok

@@ -417,8 +417,12 @@ class ParkingPlanner:
         best: list = []  # [cost, path, unsmoothed, the connection's own figures]
         spent = {"building": 0.0, "repair_time_s": 0.0, "shortcut_time_s": 0.0}  # over every connection
 
+        deadline = time.perf_counter() + self.settings.time_limit_s
+
         def build(tree: RRTArrays, found: Found, expansion: tuple | None) -> None:
             t0 = time.perf_counter()
+            if best and t0 > deadline:  # anytime, out of time: keep the best so far
+                return
             cand = replace(stats)  # the figures of this connection's path (join, repair, shortcut)
             path, unsmoothed = self._path_of(tree, found, expansion, cand)
             cost = path_cost(path, self.local.vehicle, self.settings.cost)

@@ -64,6 +64,8 @@ class ShortcutSettings:
         Words tested for collision per pose, cheapest first.
     entry_every : int
         Entries ranked first: every n-th connection candidate (then the neighbours of the best).
+    max_tightened : int
+        Stretches of the path the tightening replaces, at most (a bound on its work on long paths).
     expand_nodes : int
         After an RRT batch without a connection, the nodes it added (at most this many, evenly
         spaced) from which Reeds-Shepp words into the target tree are tried, as Hybrid A*'s
@@ -80,6 +82,7 @@ class ShortcutSettings:
     max_checks: int = setting(64, integer(1))
     entry_every: int = setting(10, integer(1))
     expand_nodes: int = setting(16, integer(0))
+    max_tightened: int = setting(16, integer(0))
     radius_scale: float = setting(1.25, positive)
     probe: float = setting(0.5, positive)
 
@@ -364,14 +367,14 @@ def tighten(path: Path, soft: CollisionModel, hard: CollisionModel, vehicle: Veh
     From the start, every ``every``-th pose after it (``max_from`` of them at most) and every
     direction change, the words to every ``every``-th later pose, every later direction change and
     the end are ranked by the whole path's cost and tested; the first free one cheaper than the path
-    is spliced in, and the search goes on where it ends. Words keep the soft margin (model ``soft``);
-    where the stretch a word replaces already comes nearer than that (in a tight slot), the hard
-    margin (``hard``) is enough.
+    is spliced in, and the search goes on where it ends, for at most ``max_tightened`` words.
+    Words keep the soft margin (model ``soft``); where the stretch a word replaces already comes
+    nearer than that (in a tight slot), the hard margin (``hard``) is enough.
     """
     q = _Query(None, (soft,), vehicle, vehicle.min_turning_radius * settings.radius_scale, settings, cost)
     k, done, at, plain, state = settings.every, 0, 0, 0, None
     close_steps = ~_motions_free(soft, path, vehicle)  # motions nearer than the soft margin
-    while at < path.n_steps - 1:
+    while at < path.n_steps - 1 and done < settings.max_tightened:
         if state is None:  # the path changed
             cusps = np.flatnonzero(np.diff(path.directions)) + 1
             state = _runs(path, vehicle, cost), np.concatenate(([0], np.cumsum(close_steps))), cusps

@@ -248,10 +248,18 @@ def pass_params(vehicle: Vehicle, settings: TrajectorySettings) -> PassParams:
                       int(st.pass_whole_pull_max), 30, 1e-8)  # fmt: skip
 
 
+#: Steps shorter than this [m] keep the steering pass off a path (:func:`refine`).
+MIN_PASS_STEP = 1e-4
+
+
 def refine(path: Path, model: CollisionModel, vehicle: Vehicle, settings: TrajectorySettings) -> Path | None:
     """The path after the steering-rate pass (:mod:`parkplan.trajectory.steer_pass`), or None if
-    the pass smoothed no run."""
+    the pass smoothed no run, or if the path has a step shorter than ``MIN_PASS_STEP`` (a path
+    rebuilt from another planner's states can have one of a micrometre; the pass's fit divides by
+    the step lengths, so it leaves such a path as it is)."""
     s = step_lengths(path)
+    if np.abs(s).min() < MIN_PASS_STEP:
+        return None
     kappa = np.ascontiguousarray(np.tan(path.steering) / vehicle.wheelbase)
     poses = np.ascontiguousarray(path.poses, dtype=float)
     margin = ramp_margin(vehicle, settings, settings.pass_ramp_steer)
