@@ -248,20 +248,54 @@ def pass_params(vehicle: Vehicle, settings: TrajectorySettings) -> PassParams:
                       int(st.pass_whole_pull_max), 30, 1e-8)  # fmt: skip
 
 
-#: Steps shorter than this [m] keep the steering pass off a path (:func:`refine`).
-MIN_PASS_STEP = 1e-4
+#: Steps shorter than this [m] are merged into a neighbour of the same gear before the steering
+#: pass (:func:`refine`): the pass's fit divides by the squared step lengths.
+MIN_PASS_STEP = 0.01
 
 
 def refine(path: Path, model: CollisionModel, vehicle: Vehicle, settings: TrajectorySettings) -> Path | None:
     """The path after the steering-rate pass (:mod:`parkplan.trajectory.steer_pass`), or None if
-    the pass smoothed no run, or if the path has a step shorter than ``MIN_PASS_STEP`` (a path
-    rebuilt from another planner's states can have one of a micrometre; the pass's fit divides by
-    the step lengths, so it leaves such a path as it is)."""
-    s = step_lengths(path)
-    if np.abs(s).min() < MIN_PASS_STEP:
-        return None
-    kappa = np.ascontiguousarray(np.tan(path.steering) / vehicle.wheelbase)
-    poses = np.ascontiguousarray(path.poses, dtype=float)
+    the pass smoothed no run (or its fit found no finite answer).
+
+    Steps shorter than ``MIN_PASS_STEP`` (a word piece of a few millimetres, a path rebuilt from
+    another planner's states) are merged first into the next step of the same gear, or the one
+    before at the end of a gear run, with the curvature that keeps their turn: the pass then sees
+    no step much shorter than the others, and every gear run still starts and ends where it did.
+    """
+    kappa = np.tan(path.steering) / vehicle.wheelbase
+    poses, s, kappa = _merge_short(np.asarray(path.poses, dtype=float), step_lengths(path), kappa)
+    with np.errstate(all="ignore"):
+        try:
+            return _refined(poses, s, kappa, model, vehicle, settings)
+        except (np.linalg.LinAlgError, ZeroDivisionError, FloatingPointError):  # a fit with no answer
+            return None
+
+
+def _merge_short(poses: np.ndarray, s: np.ndarray, kappa: np.ndarray):
+    """``poses``, ``s``, ``kappa`` with steps shorter than ``MIN_PASS_STEP`` merged (:func:`refine`)."""
+    groups: list[list[int]] = []
+    for i in range(len(s)):
+        same_gear = groups and np.sign(s[groups[-1][0]]) == np.sign(s[i])
+        if same_gear and abs(s[groups[-1]].sum()) < MIN_PASS_STEP:
+            groups[-1].append(i)  # the group so far is too short: this step joins it
+        else:
+            groups.append([i])
+        last_of_run = i == len(s) - 1 or np.sign(s[i + 1]) != np.sign(s[i])
+        short = abs(s[groups[-1]].sum()) < MIN_PASS_STEP
+        if last_of_run and short and len(groups) > 1 and np.sign(s[groups[-2][0]]) == np.sign(s[i]):
+            groups[-2] += groups.pop()  # a short end of a run joins the step before
+    if len(groups) == len(s):
+        return poses, s, kappa
+    starts = [g[0] for g in groups]
+    length = np.array([s[g].sum() for g in groups])
+    turn = np.array([(kappa[g] * s[g]).sum() for g in groups])
+    return np.vstack((poses[starts], poses[-1:])), length, turn / length
+
+
+def _refined(poses, s, kappa, model, vehicle, settings) -> Path | None:
+    """:func:`refine` on the (merged) steps."""
+    kappa = np.ascontiguousarray(kappa)
+    poses = np.ascontiguousarray(poses)
     margin = ramp_margin(vehicle, settings, settings.pass_ramp_steer)
     grown = model._replace(body=model.body + np.array([0.0, 0.0, 0.0, margin]))
     lim = Limits.of(vehicle, settings)
@@ -274,7 +308,7 @@ def refine(path: Path, model: CollisionModel, vehicle: Vehicle, settings: Trajec
     tight = model._replace(body=model.body + np.array([0.0, 0.0, 0.0, 1e-6]))
     wj = np.ascontiguousarray(wj)
     new_k, new_s, checked, changed, _ = steer_pass(grown, tight, poses, s, kappa, wj, params)
-    if not changed:
+    if not changed or not (np.isfinite(new_k).all() and np.isfinite(new_s).all()):
         return None
     new_p = replay_arcs(poses[0], new_k, new_s)
     kept = np.flatnonzero(~checked)
