@@ -11,7 +11,14 @@ import pytest
 
 import parkplan
 from parkplan.trajectory.profile import caps, knot_speeds, phases, pieces
-from parkplan.trajectory.stage import Arrival, TrajectorySettings, make_trajectory, refine, time_path
+from parkplan.trajectory.stage import (
+    Arrival,
+    TrajectorySettings,
+    make_trajectory,
+    refine,
+    step_lengths,
+    time_path,
+)
 from parkplan.verify import verify_path, verify_trajectory
 from parkplan.world.result import Path
 from parkplan.world.trajectory import (
@@ -292,3 +299,17 @@ def test_a_path_with_a_micrometre_step_is_timed_without_the_pass_and_verifies() 
                  np.insert(path.steering, i, path.steering[i]), np.insert(path.source, i, path.source[i]))
     tr = parkplan.trajectory_of(sc, split)
     assert verify_trajectory(sc, tr).ok
+
+
+def test_a_plan_with_a_step_of_a_fraction_of_a_millimetre_gets_the_steering_pass_and_verifies() -> None:
+    # Generated lot 54 of seed 0: a Reeds-Shepp word leaves a 0.3 mm step, which the pass's fit
+    # (it divides by squared step lengths) cannot take; merged into its neighbour it can.
+    from parkplan.world.generate import lots
+
+    sc = lots("perpendicular", 55, seed=0)[54]
+    planner = parkplan.ParkingPlanner(sc)
+    r = planner.plan(0)
+    assert np.abs(step_lengths(r.path)).min() < 1e-3
+    local = planner.plan_local(0).path
+    assert refine(local, planner.checker.model, sc.vehicle, TrajectorySettings()) is not None
+    assert verify_trajectory(sc, r.trajectory).ok and r.trajectory.duration < 1.25 * r.trajectory.lower_bound
