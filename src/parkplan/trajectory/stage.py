@@ -273,6 +273,8 @@ def refine(path: Path, model: CollisionModel, vehicle: Vehicle, settings: Trajec
 
 def _merge_short(poses: np.ndarray, s: np.ndarray, kappa: np.ndarray):
     """``poses``, ``s``, ``kappa`` with steps shorter than ``MIN_PASS_STEP`` merged (:func:`refine`)."""
+    if len(s) == 0 or np.abs(s).min() >= MIN_PASS_STEP:
+        return poses, s, kappa  # the usual case: nothing to merge
     groups: list[list[int]] = []
     for i in range(len(s)):
         same_gear = groups and np.sign(s[groups[-1][0]]) == np.sign(s[i])
