@@ -27,7 +27,7 @@ from numba import njit
 
 from parkplan.checks import non_negative, setting, validate
 from parkplan.geometry.vehicle import Vehicle
-from parkplan.world.trajectory import gear_runs_of
+from parkplan.world.trajectory import arc_lengths
 
 
 @dataclass(frozen=True)
@@ -64,12 +64,41 @@ def run_time(length: float, max_speed: float, max_accel: float) -> float:
     return 2.0 * math.sqrt(max(length, 0.0) / max_accel)
 
 
+def rates(vehicle: Vehicle, settings: CostSettings) -> np.ndarray:
+    """Speed, acceleration and the steering rate that prices a wheel turn, for :func:`suffix_runs`."""
+    return np.array([vehicle.max_speed, vehicle.max_accel, settings.turn_rate(vehicle)])
+
+
+@njit(cache=True)
+def suffix_runs(dirs: np.ndarray, lengths: np.ndarray, steer: np.ndarray, limits: np.ndarray) -> np.ndarray:
+    """For every pose i of a path of motions, the runs of motions i.. as the cost counts them:
+    (first direction, 0 at the end; the first run's length; the least time of everything after the
+    first run, the wheel turns at its direction changes included; gear changes; steering of motion i)."""
+    n = dirs.shape[0]
+    out = np.zeros((n + 1, 5))
+    for i in range(n - 1, -1, -1):  # backwards: motion i and the rest after it
+        out[i, 0], out[i, 4] = dirs[i], steer[i]
+        if out[i + 1, 0] == 0 or out[i + 1, 0] == dirs[i]:
+            out[i, 1] = out[i + 1, 1] + lengths[i]
+            out[i, 2], out[i, 3] = out[i + 1, 2], out[i + 1, 3]
+        else:
+            out[i, 1] = lengths[i]
+            turn = abs(out[i + 1, 4] - steer[i]) / limits[2]
+            out[i, 2] = out[i + 1, 2] + run_time(out[i + 1, 1], limits[0], limits[1]) + turn
+            out[i, 3] = out[i + 1, 3] + 1
+    return out
+
+
+def tail_cost(row: np.ndarray, limits: np.ndarray, settings: CostSettings) -> float:
+    """The cost of the motions one row of :func:`suffix_runs` sums up."""
+    time = run_time(row[1], limits[0], limits[1]) + row[2]
+    return float(settings.time_weight * time + settings.gear_weight * row[3])
+
+
 def path_cost(path, vehicle: Vehicle, settings: CostSettings) -> float:
     """The cost of a :class:`~parkplan.world.result.Path` (module docstring); 0 for no motion."""
     if path.n_steps == 0:
         return 0.0
-    runs = gear_runs_of(path)
-    cusps = np.flatnonzero(np.diff(path.directions)) + 1
-    turns = float(np.abs(path.steering[cusps] - path.steering[cusps - 1]).sum()) / settings.turn_rate(vehicle)
-    time = sum(run_time(float(r), vehicle.max_speed, vehicle.max_accel) for r in runs) + turns
-    return settings.time_weight * time + settings.gear_weight * max(len(runs) - 1, 0)
+    lim = rates(vehicle, settings)
+    runs = suffix_runs(path.directions, arc_lengths(path.poses), path.steering, lim)
+    return tail_cost(runs[0], lim, settings)

@@ -42,7 +42,7 @@ from parkplan.geometry.reeds_shepp import (
 )
 from parkplan.geometry.replay import replay_arcs
 from parkplan.geometry.vehicle import Vehicle
-from parkplan.planning.cost import CostSettings, run_time
+from parkplan.planning.cost import CostSettings, rates, run_time, suffix_runs, tail_cost
 from parkplan.planning.target_tree import PackedTargetTree
 from parkplan.world.result import SOURCE_SHORTCUT, SOURCE_TREE, Path
 from parkplan.world.trajectory import arc_lengths
@@ -106,7 +106,7 @@ class Entries(NamedTuple):
 def entries(packed: PackedTargetTree, step: float, vehicle: Vehicle, cost: CostSettings) -> Entries:
     """:class:`Entries` of a packed target tree whose lines move ``step`` per motion."""
     rest = _line_runs(packed.line_dirs, packed.line_kappas, packed.line_len, step, vehicle.wheelbase,
-                      _limits(vehicle, cost))  # fmt: skip
+                      rates(vehicle, cost))  # fmt: skip
     return Entries(packed.conn_poses, packed.conn_line, rest[packed.conn_line, packed.conn_index])
 
 
@@ -120,31 +120,6 @@ def _line_runs(line_dirs, line_kappas, line_len, step, wheelbase, limits) -> np.
         steer = np.arctan(line_kappas[line, :m] * wheelbase)
         rest[line, : m + 1] = suffix_runs(line_dirs[line, :m], np.full(m, step), steer, limits)
     return rest
-
-
-def _limits(vehicle: Vehicle, cost: CostSettings) -> np.ndarray:
-    """Speed, acceleration and the steering rate that prices a wheel turn (:mod:`parkplan.planning.cost`)."""
-    return np.array([vehicle.max_speed, vehicle.max_accel, cost.turn_rate(vehicle)])
-
-
-@njit(cache=True)
-def suffix_runs(dirs: np.ndarray, lengths: np.ndarray, steer: np.ndarray, limits: np.ndarray) -> np.ndarray:
-    """For every pose i of a path of motions, the runs of motions i.. as :func:`_costs` needs them:
-    (first direction, 0 at the end; the first run's length; the least time of everything after the
-    first run, the wheel turns at its direction changes included; gear changes; steering of motion i)."""
-    n = dirs.shape[0]
-    out = np.zeros((n + 1, 5))
-    for i in range(n - 1, -1, -1):  # backwards: motion i and the rest after it
-        out[i, 0], out[i, 4] = dirs[i], steer[i]
-        if out[i + 1, 0] == 0 or out[i + 1, 0] == dirs[i]:
-            out[i, 1] = out[i + 1, 1] + lengths[i]
-            out[i, 2], out[i, 3] = out[i + 1, 2], out[i + 1, 3]
-        else:
-            out[i, 1] = lengths[i]
-            turn = abs(out[i + 1, 4] - steer[i]) / limits[2]
-            out[i, 2] = out[i + 1, 2] + run_time(out[i + 1, 1], limits[0], limits[1]) + turn
-            out[i, 3] = out[i + 1, 3] + 1
-    return out
 
 
 @njit(cache=True)
@@ -177,12 +152,10 @@ class _Runs(NamedTuple):
 
 
 def _runs(path: Path, vehicle: Vehicle, cost: CostSettings) -> _Runs:
-    lim, lengths = _limits(vehicle, cost), arc_lengths(path.poses)
+    lim, lengths = rates(vehicle, cost), arc_lengths(path.poses)
     head = prefix_runs(path.directions, lengths, path.steering, lim)
     tail = suffix_runs(path.directions, lengths, path.steering, lim)
-    t = tail[0]
-    total = cost.time_weight * (run_time(t[1], lim[0], lim[1]) + t[2]) + cost.gear_weight * t[3]
-    return _Runs(head, tail, float(total))
+    return _Runs(head, tail, tail_cost(tail[0], lim, cost))
 
 
 @njit(cache=True)
@@ -279,7 +252,7 @@ def _cheapest(q: _Query, at: int, pose: np.ndarray, head: np.ndarray, which: np.
     entries ``which``, if one is cheaper than ``below``."""
     v, e = q.vehicle, q.ent
     x, y, yaw = (float(u) for u in pose)
-    weights, lim = np.array([q.cost.time_weight, q.cost.gear_weight]), _limits(v, q.cost)
+    weights, lim = np.array([q.cost.time_weight, q.cost.gear_weight]), rates(v, q.cost)
     costs, owner, word = _costs(x, y, yaw, which, e.poses, e.rest, head, q.radius, v.wheelbase, lim, weights,
                                 below)  # fmt: skip
     if costs.shape[0] == 0:
