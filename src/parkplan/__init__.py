@@ -49,6 +49,7 @@ from parkplan.world.classify import ClassifySettings, SlotClass, classify
 from parkplan.world.generate import LotRanges, random_lot
 from parkplan.world.generate import lots as random_lots
 from parkplan.world.lots import BUILTIN_LOTS, builtin_scenario, echelon_lot, parallel_lot, perpendicular_lot
+from parkplan.world.planfile import PlanFile, PlanFileError, plan_document, read_plan, write_plan
 from parkplan.world.result import Path, PlanResult, PlanStats, SearchTree, Status
 from parkplan.world.scenario import Scenario, ScenarioError, load_scenario
 from parkplan.world.sources import load_source
@@ -69,6 +70,8 @@ __all__ = [
     "LotRanges",
     "ParkingPlanner",
     "Path",
+    "PlanFile",
+    "PlanFileError",
     "PlanResult",
     "PlanStats",
     "PlannerSettings",
@@ -100,13 +103,16 @@ __all__ = [
     "path_cost",
     "perpendicular_lot",
     "plan",
+    "plan_document",
     "plan_hybrid_astar",
     "random_lot",
     "random_lots",
+    "read_plan",
     "tpcap_scenario",
     "trajectory_of",
     "verify_path",
     "verify_result",
     "verify_trajectory",
     "warm_up",
+    "write_plan",
 ]

@@ -195,9 +195,11 @@ def main() -> None:
 @click.option("--comfort", is_flag=True, default=False,
               help="Time the path with 0.6 of the speed, acceleration and steering-rate limits.")
 @click.option("--no-trajectory", is_flag=True, default=False, help="Leave out the trajectory stage.")
+@click.option("--animate", "animate_out", type=click.Path(dir_okay=False), default=None,
+              help="Write an animation of the plan (.gif, or .mp4 with ffmpeg).")
 def plan(target, method, stop, seed, max_steps, time_limit, fmt, vehicle, max_steer_deg, slot, out,
          plot, safety_margin, soft_margin, no_repair, no_shortcut, max_speed, max_accel, max_steer_rate,
-         tpcap_csv, profile, comfort, no_trajectory) -> None:
+         tpcap_csv, profile, comfort, no_trajectory, animate_out) -> None:
     """Plan, verify and summarise: TARGET is perpendicular, parallel, echelon, a scenario file
     (.json) or a TPCAP case (.csv, read with the TPCAP car)."""
     from dataclasses import replace
@@ -225,6 +227,8 @@ def plan(target, method, stop, seed, max_steps, time_limit, fmt, vehicle, max_st
             raise InputError(f"--out: {out} is the scenario being planned; write the plan to another file")
     if plot:
         plot = _plot_file(plot)
+    if animate_out:
+        _animation_file(animate_out)
     scenario = load_target(target, fmt, vehicle, max_steer_deg=max_steer_deg, **limits)
     if slot is not None:  # the same path as a file's ``slot``: the kind is not classified
         scenario = replace(scenario, slot=slot)
@@ -259,11 +263,15 @@ def plan(target, method, stop, seed, max_steps, time_limit, fmt, vehicle, max_st
     _summary(scenario, result, check, load_s)
     if result.trajectory is not None:
         _trajectory_summary(result, traj_check)
+    verdict = {} if check is None else {"verified": check.ok, "min_clearance_m": check.min_clearance}
+    if traj_check is not None:
+        verdict["trajectory_verified"] = traj_check.ok
+    if out or animate_out:
+        from parkplan.world.planfile import plan_document, write_plan
+
+        document = plan_document(scenario, result, verdict)
     if out:
-        verdict = {} if check is None else {"verified": check.ok, "min_clearance_m": check.min_clearance}
-        if traj_check is not None:
-            verdict["trajectory_verified"] = traj_check.ok
-        result.save(out, **verdict)
+        write_plan(out, document)
         click.echo(f"plan written to {out}")
     if tpcap_csv and result.trajectory is not None:
         from parkplan.world.trajectory import write_tpcap_csv
@@ -280,6 +288,10 @@ def plan(target, method, stop, seed, max_steps, time_limit, fmt, vehicle, max_st
 
         plot_plan(scenario, result, plot)
         click.echo(f"picture written to {plot}")
+    if animate_out and result.path is not None:
+        from parkplan.world.planfile import plan_from_dict
+
+        _render_animation(plan_from_dict(document), animate_out)
     refused = (check is not None and not check.ok) or (traj_check is not None and not traj_check.ok)
     if not result.success or refused:
         sys.exit(1)
@@ -400,8 +412,10 @@ def scenario(name, out, vehicle) -> None:
 @click.option("--workers", type=int, default=None, help="Worker processes (default: all cores).")
 @click.option("--out", type=click.Path(file_okay=False), default="bench-out", show_default=True,
               help="Folder for runs.jsonl, summary.json and summary.md.")
+@click.option("--no-viewers", is_flag=True, default=False,
+              help="Leave out the viewer pages (index.html and viewers/, one plan per scenario and method).")
 def bench(scenarios, tpcap_dir, methods, trials, seed, stop, max_steps, time_limit, max_steer_deg, workers,
-          out) -> None:
+          out, no_viewers) -> None:
     """Run seeded trials of every method on every scenario and compare with the paper's Table 1."""
     from parkplan.evaluation.bench import METHODS, BenchSettings, run_bench
 
@@ -443,6 +457,16 @@ def bench(scenarios, tpcap_dir, methods, trials, seed, stop, max_steps, time_lim
     cells = {(c["scenario"], c["method"]): c for c in report.summary["cells"]}
     for r in report.summary["ratios"]:
         click.echo(_ratio_line(r, cells[(r["scenario"], r["method"])], cells[(r["scenario"], r["base"])]))
+    if not no_viewers:
+        from tqdm import tqdm
+
+        from parkplan.evaluation.viewers import write_viewers
+
+        total = len(chosen) * len(names)
+        with tqdm(total=total, desc="viewers", unit="plan", leave=False, disable=None) as bar:
+            index = write_viewers(out, chosen, names, settings, report.summary["cells"],
+                                  progress=lambda _: bar.update(1))
+        click.echo(f"plans to watch: {index}")
     errors = [r for r in report.records if r["status"] == "error"]
     if errors and len(errors) == n:
         click.echo(f"error: every trial raised an error, the first: {errors[0]['error']}", err=True)
@@ -532,6 +556,141 @@ def figures(out, seed, no_svg, comparison) -> None:
         paths = make_figures(out, seed=seed, svg=not no_svg)
     for path in paths:
         click.echo(f"wrote {path}")
+
+
+def _animation_file(path: str) -> None:
+    """An animation file's type and folder, checked before any work."""
+    if Path(path).suffix.lower() not in (".gif", ".mp4"):
+        raise InputError(f"--animate: {path}: the animation file must end in .gif or .mp4")
+    _check_out_file("--animate", path)
+
+
+def _read_plan(source: str):
+    from parkplan.world.planfile import PlanFileError, read_plan
+
+    try:
+        return read_plan(source)
+    except PlanFileError as err:
+        raise InputError(str(err)) from None
+
+
+def _render_animation(plan_file, out: str, **options) -> None:
+    """Render with a progress bar; a missing encoder or bad option is a one-line error."""
+    from tqdm import tqdm
+
+    from parkplan.viz.animation import AnimationSettings, EncoderMissing, animate_plan
+
+    try:
+        settings = AnimationSettings(**options)
+    except ValueError as err:  # its fields are the options' names
+        name, problem = str(err).split(":", 1)
+        raise InputError(f"--{name.replace('_', '-')}:{problem}") from None
+    with tqdm(desc="frames", unit="frame", leave=False, disable=None) as bar:
+        def tick(i: int, n: int) -> None:
+            bar.total = n
+            bar.update(1)
+
+        try:
+            n = animate_plan(plan_file, out, settings, progress=tick)
+        except EncoderMissing as err:
+            raise InputError(f"--out: {err}") from None
+        except ValueError as err:
+            raise InputError(str(err)) from None
+    click.echo(f"animation written to {out} ({n} frames)")
+
+
+@main.command()
+@click.argument("plan_file", metavar="PLAN.json")
+@click.option("--out", type=click.Path(dir_okay=False), required=True,
+              help="Animation to write: .gif (Pillow) or .mp4 (ffmpeg).")
+@click.option("--speedup", type=float, default=1.0, show_default=True,
+              help="Plan seconds per second of animation (1 = real time).")
+@click.option("--fps", type=int, default=10, show_default=True, help="Frames per second.")
+@click.option("--dpi", type=int, default=90, show_default=True, help="Frame resolution.")
+@click.option("--target-tree", is_flag=True, help="Draw the target tree's lines.")
+@click.option("--rrt-tree", is_flag=True, help="Draw the RRT tree.")
+def animate(plan_file, out, speedup, fps, dpi, target_tree, rrt_tree) -> None:
+    """Animate a plan file (from parkplan plan --out): the car moving along the path, with its
+    speed and steering."""
+    if Path(out).suffix.lower() not in (".gif", ".mp4"):
+        raise InputError(f"--out: {out}: the animation file must end in .gif or .mp4")
+    _check_out_file("--out", out)
+    plan_doc = _read_plan(plan_file)
+    if plan_doc.path is None:
+        raise InputError(f"{plan_file}: the plan has no path to animate (status {plan_doc.status})")
+    _render_animation(plan_doc, out, speedup=speedup, fps=fps, dpi=dpi, target_tree=target_tree,
+                      search_tree=rrt_tree)
+
+
+@main.command()
+@click.argument("plan_file", metavar="PLAN.json")
+@click.option("--out", type=click.Path(dir_okay=False), required=True, help="HTML page to write.")
+@click.option("--title", default=None, help="Page title (default: the scenario's name).")
+def view(plan_file, out, title) -> None:
+    """Write one self-contained HTML page of a plan file: play, scrub, speed and steering,
+    trees, zoom and pan, the verdict and stats. It opens from the file, offline."""
+    import json
+
+    from parkplan.viz.pages import write_viewer
+
+    if Path(out).suffix.lower() not in (".html", ".htm"):
+        raise InputError(f"--out: {out}: the page must end in .html")
+    _check_out_file("--out", out)
+    _read_plan(plan_file)  # validated; the page embeds the document as written
+    size = write_viewer(out, json.loads(Path(plan_file).read_text()), title)
+    click.echo(f"viewer written to {out} ({size / 1e3:.0f} kB)")
+
+
+@main.command()
+@click.argument("target", required=False, default="perpendicular")
+@click.option("--host", default="127.0.0.1", show_default=True,
+              help="Address to listen on (this machine only unless you give another).")
+@click.option("--port", type=click.IntRange(0, 65535), default=8000, show_default=True, help="Port.")
+@click.option("--workers", type=click.IntRange(min=1), default=None,
+              help="Planner processes (default: all cores).")
+@click.option("--max-time-limit", type=click.FloatRange(min=0, min_open=True), default=10.0,
+              show_default=True,
+              help="Largest time budget a request may ask for [s].")
+@click.option("--format", "fmt", type=click.Choice(["json", "tpcap"]), default=None,
+              help="Input format (default: by extension).")
+@click.option("--vehicle", type=click.Choice(["default", "tpcap"]), default=None, help="Vehicle preset.")
+def serve(target, host, port, workers, max_time_limit, fmt, vehicle) -> None:
+    """Run the planner page on a local web server: drag the start, the goal or obstacles and see
+    the new plan when you let go. TARGET (default perpendicular) is the lot it opens on."""
+    from parkplan.web.server import ServeSettings
+    from parkplan.web.server import serve as run_server
+
+    scenario = load_target(target, fmt, vehicle)
+    kw = {"host": host, "port": port, "max_time_limit_s": max_time_limit}
+    if workers is not None:
+        kw["workers"] = workers
+    try:
+        settings = ServeSettings(**kw)
+    except ValueError as err:
+        raise InputError(str(err)) from None
+    _check_listen(host, port)
+    if host not in ("127.0.0.1", "localhost", "::1"):
+        click.echo(f"warning: listening on {host}: anyone who can reach this machine can plan here", err=True)
+    click.echo(f"parkplan planner on http://{host}:{port}/ "
+               f"({settings.workers} planner processes; Ctrl-C stops)")
+    run_server(scenario, settings)
+
+
+def _check_listen(host: str, port: int) -> None:
+    """Fail before the planners start if ``host:port`` cannot be listened on."""
+    import socket
+
+    try:
+        infos = socket.getaddrinfo(host, port, type=socket.SOCK_STREAM)
+    except socket.gaierror as err:
+        raise InputError(f"--host: {host}: {err.strerror}") from None
+    family, kind, _, _, address = infos[0]
+    with socket.socket(family, kind) as sock:
+        sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)  # as uvicorn does
+        try:
+            sock.bind(address)
+        except OSError as err:
+            raise InputError(f"--port: cannot listen on {host}:{port} ({err.strerror})") from None
 
 
 if __name__ == "__main__":

@@ -35,6 +35,28 @@ def jsonable(value: Any) -> Any:
     return value
 
 
+def _plain(value: Any) -> Any:
+    """What ``json`` cannot write itself: numpy values and arrays, enums."""
+    if isinstance(value, np.ndarray):
+        return value.tolist()
+    if isinstance(value, np.bool_):
+        return bool(value)
+    if isinstance(value, np.integer):
+        return int(value)
+    if isinstance(value, np.floating):
+        return float(value)
+    if isinstance(value, Enum):
+        return value.value
+    raise TypeError(f"Object of type {type(value).__name__} is not JSON serializable")
+
+
 def dumps(value: Any, indent: int | None = None) -> str:
-    """Strict JSON text of ``value`` (see :func:`jsonable`); raises ``TypeError`` on other types."""
-    return json.dumps(jsonable(value), indent=indent, allow_nan=False)
+    """Strict JSON text of ``value`` (see :func:`jsonable`); raises ``TypeError`` on other types.
+
+    Most documents hold no non-finite number: they are written by ``json`` directly (its C
+    encoder, about ten times faster than walking them in Python), and only one that does is
+    walked by :func:`jsonable` first."""
+    try:
+        return json.dumps(value, indent=indent, allow_nan=False, default=_plain)
+    except ValueError:  # a non-finite number somewhere
+        return json.dumps(jsonable(value), indent=indent, allow_nan=False)

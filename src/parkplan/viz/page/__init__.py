@@ -1,0 +1,1 @@
+"""The pages' assets (scripts, styles, templates), read by :mod:`parkplan.viz.pages`."""
