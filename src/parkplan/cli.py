@@ -574,7 +574,7 @@ def _read_plan(source: str):
         raise InputError(str(err)) from None
 
 
-def _render_animation(plan_file, out: str, **options) -> None:
+def _render_animation(plan_file, out: str, timeline=None, **options) -> None:
     """Render with a progress bar; a missing encoder or bad option is a one-line error."""
     from tqdm import tqdm
 
@@ -591,7 +591,7 @@ def _render_animation(plan_file, out: str, **options) -> None:
             bar.update(1)
 
         try:
-            n = animate_plan(plan_file, out, settings, progress=tick)
+            n = animate_plan(plan_file, out, settings, progress=tick, timeline=timeline)
         except EncoderMissing as err:
             raise InputError(f"--out: {err}") from None
         except ValueError as err:
@@ -691,6 +691,54 @@ def _check_listen(host: str, port: int) -> None:
             sock.bind(address)
         except OSError as err:
             raise InputError(f"--port: cannot listen on {host}:{port} ({err.strerror})") from None
+
+
+@main.command()
+@click.argument("target")
+@click.option("--noise", type=float, default=1.0, show_default=True,
+              help="Noise level: 1 is 5 cm and 1 deg on the measured pose with actuator noise; 0 none.")
+@click.option("--seed", type=click.IntRange(min=0), default=0, show_default=True, help="Seed of the run.")
+@click.option("--crossing", type=click.FloatRange(min=0, min_open=True), default=None,
+              help="A pedestrian crosses the path ahead at this speed [m/s], from 1 s on.")
+@click.option("--out", type=click.Path(dir_okay=False), default=None, help="Write the run as JSON.")
+@click.option("--animate", "animate_out", type=click.Path(dir_okay=False), default=None,
+              help="Write an animation of the executed run (.gif or .mp4).")
+@click.option("--format", "fmt", type=click.Choice(["json", "tpcap"]), default=None,
+              help="Input format (default: by extension).")
+@click.option("--vehicle", type=click.Choice(["default", "tpcap"]), default=None, help="Vehicle preset.")
+def simulate(target, noise, seed, crossing, out, animate_out, fmt, vehicle) -> None:
+    """Drive a plan in closed loop: a car with actuator lags and noisy sensors tracks the
+    trajectory, replans on the way and parks. TARGET as for plan."""
+    from parkplan.sim.report import crossing_walker, run_document, summary_lines
+
+    if not (math.isfinite(noise) and noise >= 0):
+        raise InputError(f"--noise: must be a finite number of at least 0, got {noise:g}")
+    if out:
+        _check_out_file("--out", out)
+    if animate_out:
+        _animation_file(animate_out)
+    scenario = load_target(target, fmt, vehicle)
+    from parkplan.planning.planner import warm_up
+    from parkplan.sim.car import CarSettings
+    from parkplan.sim.run import SimSettings
+    from parkplan.sim.run import simulate as run_sim
+
+    warm_up()
+    movers = (crossing_walker(scenario, crossing, seed),) if crossing else ()
+    run = run_sim(scenario, SimSettings(car=CarSettings().scaled(noise)), seed=seed, movers=movers)
+    for line in summary_lines(run):
+        click.echo(line)
+    if out:
+        from parkplan.world.jsonio import dumps
+
+        Path(out).write_text(dumps(run_document(scenario, run, noise, seed), indent=1) + "\n")
+        click.echo(f"run written to {out}")
+    if animate_out and len(run.t) > 1:
+        from parkplan.sim.report import run_timeline, run_view
+
+        _render_animation(run_view(scenario, run), animate_out, timeline=run_timeline(run))
+    if not run.parked:
+        sys.exit(1)
 
 
 if __name__ == "__main__":

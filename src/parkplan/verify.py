@@ -443,6 +443,34 @@ def verify_path(
     )
 
 
+def verify_motion(scenario: Scenario, poses: object, *, resolution: float = 0.01, margin: float = 0.0,
+                  max_violations: int = 20) -> Verification:  # fmt: skip
+    """The swept-footprint and bounds test alone, for a motion no planner made: the executed
+    states of a simulated car (:mod:`parkplan.sim`), whose steps are as long as one control tick
+    and whose steering changes along them.
+
+    Consecutive poses are joined as :func:`verify_path` joins them: by the arc through both where
+    one fits (to the contract's rounding), else by the convex hull of the two bodies (which covers
+    a short step's sweep when the heading changes little between them). Start, goal, step length
+    and steering are not checked; ``end_error_*`` are NaN and ``max_steer`` is the arcs' largest.
+    """
+    _check_settings(0.1, 0.1, resolution, margin, max_violations)
+    arr, why = _as_poses(poses)
+    if arr is None:
+        return _fail([why])
+    steps = _step_geometry(arr, _tolerances(arr, scenario.vehicle.step))
+    violations, clearance = _check_sweep(scenario, arr, steps, resolution, margin)
+    if len(violations) > max_violations:
+        rest = len(violations) - max_violations
+        violations = violations[:max_violations] + [f"... and {rest} more violations"]
+    lengths = np.where(steps.is_arc, np.abs(steps.s), steps.chord)
+    steer = np.arctan(np.abs(steps.kappa) * scenario.vehicle.wheelbase)
+    return Verification(ok=not violations, violations=tuple(violations), min_clearance=clearance,
+                        max_step=float(lengths.max()) if lengths.size else 0.0,
+                        max_steer=float(steer[steps.is_arc].max()) if steps.is_arc.any() else 0.0,
+                        end_error_xy=math.nan, end_error_yaw=math.nan)  # fmt: skip
+
+
 def _check_settings(tol_xy: float, tol_yaw: float, resolution: float, margin: float, cap: int) -> None:
     for name, value in (("goal_tolerance_xy", tol_xy), ("goal_tolerance_yaw", tol_yaw), ("margin", margin)):
         if not value >= 0:

@@ -90,7 +90,7 @@ from parkplan.planning.smoothing import SmoothingSettings, smooth
 from parkplan.planning.target_tree import TargetTree, TreeSettings, build_tree, handover, point_tree
 from parkplan.trajectory.stage import Arrival, TrajectorySettings, check_trajectory_limits, timed_trajectory
 from parkplan.world.classify import ClassifySettings, SlotClass, classify
-from parkplan.world.frames import express_in, path_to_frame, poses_from
+from parkplan.world.frames import express_in, path_to_frame, poses_from, poses_to
 from parkplan.world.result import SOURCE_RRT, SOURCE_TREE, Path, PlanResult, PlanStats, SearchTree, Status
 from parkplan.world.scenario import Scenario
 from parkplan.world.trajectory import Trajectory
@@ -313,13 +313,87 @@ class ParkingPlanner:
         with self.stats.timed("prepare_time_s"):
             self._prepare(scenario, checker)
 
-    def _prepare(self, scenario: Scenario, checker: CollisionChecker | None) -> None:
+    def replan(self, pose: np.ndarray, obstacles: tuple | list | None = None,
+               seed: int | np.random.Generator | None = None) -> PlanResult:  # fmt: skip
+        """Plan again from ``pose`` (scenario frame), reusing what is still valid.
+
+        The goal is unchanged, so the target tree is kept. With ``obstacles`` (the world's
+        polygons, scenario frame, replacing the scenario's) the collision model is built for them
+        and each target-tree line is cut back to the part next to the goal that is still free:
+        a new obstacle that blocks the outer end of a line leaves its inner nodes usable. The
+        planner then holds the new start (and obstacles): the next :meth:`plan` or ``replan``
+        starts from there. ``stats.prepare_time_s`` of the result is this update's time.
+
+        Examples
+        --------
+        >>> from parkplan.world.lots import echelon_lot
+        >>> planner = ParkingPlanner(echelon_lot(), PlannerSettings(stop="early"))
+        >>> first = planner.plan(0)
+        >>> planner.replan(first.path.poses[30], seed=0).status.value
+        'success'
+        """
+        started = time.perf_counter()
+        pose = np.asarray(pose, dtype=float).reshape(3)
+        old = self.scenario
+        changed = obstacles is not None and not _same_polygons(obstacles, old.obstacles)
+        self.stats = replace(self.stats, prepare_time_s=0.0)
+        with self.stats.timed("prepare_time_s"):
+            if changed or self.target is None:
+                moved = replace(old, start=pose, obstacles=tuple(obstacles) if changed else old.obstacles)
+                self._prepare(moved, None, reuse=self.target)
+            else:
+                self._move_start(old.with_start(pose))
+        rejoined = self._rejoin(started)
+        return rejoined if rejoined is not None else self._plan(seed, started)
+
+    def _move_start(self, scenario: Scenario) -> None:
+        """The new start of :meth:`replan` in an unchanged world: only what depends on the start."""
+        self.scenario = scenario
+        self.local = self.local.with_start(poses_to(self.frame, scenario.start)[0])
+        if not self.region.is_bounds:  # a region drawn around start and goal moves with the start
+            self.region = sampling_region(scenario, self.local, self.settings.region)
+        start_ok = self.checker.pose_free(self.local.start)[0] and self._inside(self.local.start[None])
+        if not start_ok:
+            self.invalid = (Status.INVALID_START, "the start pose is in collision or outside the bounds")
+        elif self.invalid is not None and self.invalid[0] is Status.INVALID_START:
+            self.invalid = None  # the tree was built (or the start was the only problem)
+
+    def _rejoin(self, started: float) -> PlanResult | None:
+        """A replan's quick answer: one Reeds-Shepp word from the start into the target tree, then
+        that line's rest (the analytic expansion of :func:`parkplan.planning.shortcut.expand`); none
+        if no word is free, or the method or settings do not use the target tree's words."""
+        s, v = self.settings, self.local.vehicle
+        if self.invalid is not None or s.method != "model" or not s.shortcut.enabled or s.stop == "anytime":
+            return None
+        if self._parked_at_start():
+            return None
+        start = self.local.start
+        found = shortcut.expand(start[None], self.entries, self._margins(), v, s.shortcut, s.cost)
+        if found is None:
+            return None
+        stats = replace(self.stats, started=started, rrt_steps=0, tree_nodes=1)
+        none_i, none_f = np.zeros(0, dtype=np.int64), np.zeros(0)
+        path = shortcut.apply(Path(start[None].copy(), none_i, none_f, none_i), found[1], self.packed, v)
+        stats.shortcut_from = 0
+        stats.path_cost = path_cost(path, v, s.cost)
+        stats.stop_reason = "rejoined the target tree by one Reeds-Shepp word (replan)"
+        search = SearchTree(start[None].copy(), np.array([-1], dtype=np.int64))
+        result = PlanResult(Status.SUCCESS, path, stats, search, self.target, None, self._timed(path, stats))
+        result = self.to_world(result)
+        result.stats.finish()
+        return result
+
+    def _prepare(self, scenario: Scenario, checker: CollisionChecker | None,
+                 reuse: TargetTree | None = None) -> None:  # fmt: skip
+        """Collision model, sampling region, slot kind, validity and target tree of ``scenario``;
+        the tree is ``reuse`` cut to the free part when given (:meth:`replan`), else built."""
         s = self.settings
         self.scenario = scenario
         self.frame = scenario.goal.copy()
         local = self.local = express_in(scenario, self.frame)
         self.region: SamplingRegion = sampling_region(scenario, local, s.region)
-        self.slot: SlotClass | None = classify(local, s.classify) if s.method == "model" else None
+        if reuse is None or s.method != "model":  # a replan keeps the goal, and so its slot
+            self.slot: SlotClass | None = classify(local, s.classify) if s.method == "model" else None
         self.checker = checker if _fits(checker, local, s) else CollisionChecker(
             local.obstacles, scenario.vehicle, local.bounds, s.safety_margin, s.collision_resolution,
             field_box=local.meta.get("bounds_box"),
@@ -336,16 +410,18 @@ class ParkingPlanner:
             self.invalid = (Status.INVALID_GOAL, "the goal pose is in collision or outside the bounds")
         else:
             with self.stats.timed("tree_time_s"):
-                self._prepare_tree(parked)
+                self._prepare_tree(parked, reuse)
 
     def _inside(self, poses: np.ndarray) -> bool:
         """Are the bodies at ``poses`` (goal frame) inside a bounds box (walls do not say so)?"""
         return not self.region.is_bounds or all(self.region.holds(self.local.vehicle, p) for p in poses)
 
-    def _prepare_tree(self, parked: np.ndarray) -> None:
+    def _prepare_tree(self, parked: np.ndarray, reuse: TargetTree | None = None) -> None:
         s, v = self.settings, self.local.vehicle
         tree = None
-        if self.slot is not None:
+        if reuse is not None:
+            tree = _cut_tree(reuse, self.checker)
+        elif self.slot is not None:
             model = self.checker.model
             tree = build_tree(self.slot.kind, model, v, parked, s.tree, exits=self.slot.exits, shuffle=True)
         self.target = tree or point_tree(self.local.goal)
@@ -634,6 +710,35 @@ class ParkingPlanner:
             poses[0] = start
             tr = tr.moved(poses)
         return PlanResult(r.status, back(r.path), r.stats, search, self.target_world, back(r.unsmoothed), tr)
+
+
+def _same_polygons(a, b) -> bool:
+    """Are two obstacle lists the same polygons, vertex for vertex?"""
+    if len(a) != len(b):
+        return False
+    pairs = zip(a, b, strict=True)
+    return all(np.shape(p) == np.shape(q) and np.array_equal(np.asarray(p, dtype=float), q) for p, q in pairs)
+
+
+def _cut_tree(tree: TargetTree, checker: CollisionChecker) -> TargetTree:
+    """``tree`` with each line cut back to its free part next to the goal (its last poses, whose
+    bodies ``checker`` finds free); lines left with no node are dropped
+    (:meth:`ParkingPlanner.replan`)."""
+    lines = []
+    for line in tree.lines:
+        free = checker.pose_free(line.poses)
+        if free.all():
+            lines.append(line)
+            continue
+        first = int(np.flatnonzero(~free)[-1]) + 1  # the first pose after the last blocked one
+        nodes = line.node_index[line.node_index >= first] - first
+        if first >= len(line.poses) - 1 or len(nodes) == 0:
+            continue
+        straight = min(line.straight_steps, len(line.poses) - 1 - first)
+        lines.append(replace(line, poses=line.poses[first:], directions=line.directions[first:],
+                             kappas=line.kappas[first:], node_index=nodes, complete=False,
+                             straight_steps=straight))  # fmt: skip
+    return replace(tree, lines=tuple(lines), dropped=tree.dropped + len(tree.lines) - len(lines))
 
 
 def _fits(checker: CollisionChecker | None, local: Scenario, s: PlannerSettings) -> bool:

@@ -218,6 +218,7 @@ def animate_plan(
     out: str | FilePath,
     settings: AnimationSettings | None = None,
     progress: Callable[[int, int], None] | None = None,
+    timeline: Timeline | None = None,
 ) -> int:
     """Render ``plan`` to ``out`` (``.gif`` or ``.mp4``); returns the number of frames.
 
@@ -225,12 +226,13 @@ def animate_plan(
     the car, its arrow, the text and the cursors (matplotlib's blitting), which keeps a frame at
     a few milliseconds. ``progress(i, n)`` is called after each frame. Raises
     :class:`EncoderMissing` when the format has no encoder here, ``ValueError`` for a plan
-    without a path or another file type.
+    without a path or another file type. ``timeline`` replaces the plan's own (a simulated run's
+    executed states, :mod:`parkplan.sim`).
     """
     s = settings or AnimationSettings()
     out = FilePath(out)
     _check_format(out)
-    timeline = timeline_of(plan, s.path_speed)
+    timeline = timeline or timeline_of(plan, s.path_speed)
     if timeline is None:
         raise ValueError(f"the plan has no path to animate (status {plan.status})")
     times = frame_times(timeline, s)

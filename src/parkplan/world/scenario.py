@@ -95,6 +95,11 @@ class Scenario:
         object.__setattr__(out, "obstacles", moved)
         return out
 
+    def with_start(self, start: Any) -> Scenario:
+        """A copy that starts at ``start`` (checked as usual), the world as it is (its obstacles are
+        checked already): for a planner that replans from where the car is."""
+        return self._rigid_image(self.obstacles, start=start)
+
     def parked_poses(self) -> np.ndarray:
         """Every pose that counts as parked (k, 3): the goal, and its flip if ``either_facing``."""
         if not self.either_facing:

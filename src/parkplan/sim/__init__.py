@@ -1,0 +1,1 @@
+"""Closed loop in simulation: a car with imperfect actuators and sensors drives parkplan's plans."""
