@@ -66,7 +66,9 @@ class AisleRanges:
     :class:`~parkplan.world.generate.LotRanges`. Parked cars are ``car_length`` x ``car_width``
     (shortened to fit a stall when needed), turned by up to ``car_turn_deg`` and moved by up to
     ``car_shift`` inside their stall. ``lead_in`` and ``lead_out`` are the aisle before the first
-    and after the last stall; ``parallel_fit`` the length of a bay our car fits [car lengths].
+    and after the last stall; ``parallel_fit`` the length of a bay our car fits [car lengths]: 1.4,
+    where the planner parks in three moves (PERFORMANCE.md, "Tight parallel slots"; see
+    :mod:`parkplan.sim.slots`).
     """
 
     stalls: tuple[int, int] = (20, 40)
@@ -85,7 +87,7 @@ class AisleRanges:
     car_shift: float = setting(0.2, non_negative)
     lead_in: float = setting(12.0, positive)
     lead_out: float = setting(8.0, positive)
-    parallel_fit: float = setting(1.25, positive)
+    parallel_fit: float = setting(1.4, positive)
 
     def __post_init__(self) -> None:
         validate(self, "aisle.")
