@@ -98,21 +98,26 @@ class LotMap:
         """Add one scan's evidence (each cell at most once per scan for hits and for passes)."""
         s = self.settings
         d = scan.directions
-        hit_cells = self._cells(scan.origin + scan.ranges[scan.hit, None] * d[scan.hit])
+        ends = scan.origin + scan.ranges[scan.hit, None] * d[scan.hit]
+        hit_cells = self._cells(ends[:, 0], ends[:, 1])
         step = s.sample * s.cell
-        t = (np.arange(math.ceil(scan.range_m / step)) + 0.5) * step
-        ends = np.where(scan.hit, scan.ranges - 0.5 * s.cell, scan.ranges)
-        ray, j = np.nonzero(t[None, :] < ends[:, None])
-        pass_cells = self._cells(scan.origin + t[j, None] * d[ray])
-        self.hits.ravel()[np.unique(hit_cells)] += 1
-        self.passes.ravel()[np.unique(pass_cells)] += 1
+        t = (np.arange(math.ceil(scan.range_m / step)) + 0.5) * step  # (m,) samples along a ray
+        stop = np.where(scan.hit, scan.ranges - 0.5 * s.cell, scan.ranges)  # free up to half a cell short
+        xs = scan.origin[0] + d[:, :1] * t  # (rays, m)
+        ys = scan.origin[1] + d[:, 1:] * t
+        pass_cells = self._cells(xs.ravel(), ys.ravel(), (t < stop[:, None]).ravel())
+        # Fancy-index += adds once per distinct index, however often it repeats: once per scan.
+        self.hits.ravel()[hit_cells] += 1
+        self.passes.ravel()[pass_cells] += 1
         self.scans += 1
 
-    def _cells(self, points: np.ndarray) -> np.ndarray:
-        """Flat indices of the cells holding ``points`` (those off the grid dropped)."""
-        i = np.floor((points[:, 0] - self.x0) / self.settings.cell).astype(np.int64)
-        j = np.floor((points[:, 1] - self.y0) / self.settings.cell).astype(np.int64)
+    def _cells(self, x: np.ndarray, y: np.ndarray, keep: np.ndarray | None = None) -> np.ndarray:
+        """Flat indices of the cells holding points ``(x, y)`` (off the grid, or not ``keep``: dropped)."""
+        i = np.floor((x - self.x0) / self.settings.cell).astype(np.int64)
+        j = np.floor((y - self.y0) / self.settings.cell).astype(np.int64)
         on = (i >= 0) & (i < self.nx) & (j >= 0) & (j < self.ny)
+        if keep is not None:
+            on &= keep
         return j[on] * self.nx + i[on]
 
     # --- reading ---------------------------------------------------------------------------------
