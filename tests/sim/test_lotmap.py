@@ -70,3 +70,16 @@ def test_free_evidence_along_rays_and_settings_checked() -> None:
         MapSettings(cell=0.0)
     with pytest.raises(ValueError, match="bounds"):
         LotMap((1.0, 0.0, 0.0, 1.0))
+
+
+def test_unknown_cells_can_be_obstacles_too() -> None:
+    sc, lot_map = explored("perpendicular", 0, upto=0.0)
+    seen, cautious = lot_map.obstacles(), lot_map.obstacles(unknown=True)
+    assert len(cautious) > len(seen)
+    blocked = shapely.union_all([shapely.Polygon(b) for b in cautious])
+    far = np.array([sc.bounds[1] - 1.0, 0.5 * (sc.bounds[2] + sc.bounds[3])])
+    assert blocked.contains(shapely.Point(far))  # out of sight
+    assert not blocked.intersects(shapely.Polygon(sc.vehicle.footprint(sc.start)))  # seen free
+    x0, x1, y0, y1 = sc.bounds
+    added = blocked.difference(shapely.union_all([shapely.Polygon(b) for b in seen]))
+    assert shapely.box(x0, y0, x1, y1).buffer(1e-9).contains(added)  # the pad beyond the bounds left out

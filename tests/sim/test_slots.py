@@ -70,3 +70,14 @@ def test_a_plan_on_the_map_to_the_chosen_slot_is_free_in_the_true_lot(kind) -> N
     result = parkplan.plan(seen, parkplan.PlannerSettings(stop="early"), seed=0)
     assert result.status is parkplan.Status.SUCCESS
     assert parkplan.verify_result(replace(seen, obstacles=sc.obstacles), result).ok
+
+
+def test_a_plan_through_seen_space_only_after_a_short_look() -> None:
+    sc, lot_map = explored("echelon", 1, upto=10.0)
+    slot = choose(free_slots(lot_map, sc.meta["rows"], sc.vehicle), sc.start, sc.vehicle, aisle_axis(sc.meta))
+    assert slot is not None and slot.centre(sc.vehicle)[0] < 10.0 + 12.0
+    seen = replace(sc, goal=slot.pose, obstacles=lot_map.obstacles(unknown=True),
+                   meta={**sc.meta, "slot_polygon": slot.polygon.tolist()})  # fmt: skip
+    result = parkplan.plan(seen, parkplan.PlannerSettings(stop="early"), seed=0)
+    assert result.status is parkplan.Status.SUCCESS
+    assert parkplan.verify_result(replace(seen, obstacles=sc.obstacles), result).ok

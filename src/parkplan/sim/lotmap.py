@@ -18,7 +18,8 @@ Read out:
 * :meth:`LotMap.obstacles`: the occupied cells as axis-aligned boxes (each grid row's runs of
   occupied cells, runs of equal extent in neighbouring rows merged), grown by ``inflate``; every box
   is a valid 4-vertex polygon for a :class:`~parkplan.world.scenario.Scenario`. Unknown cells are
-  not obstacles: an explorer plans only where the map says free (:meth:`LotMap.free_fraction`).
+  obstacles only when asked (``unknown=True``: the planner then drives only where the map has seen
+  free space); without them a plan may cross space nobody has seen.
 * :meth:`LotMap.stall_state`: "taken" when any occupied cell lies in the stall shrunk by
   ``stall_margin`` (the shrink keeps the neighbours' and the wall's edge cells out), "free" when
   none does and at least ``free_share`` of the shrunk stall's cells are seen free, else "unknown".
@@ -176,15 +177,32 @@ class LotMap:
             return "taken"
         return "free" if np.mean(states == FREE) >= s.free_share else "unknown"
 
-    def obstacles(self) -> tuple[np.ndarray, ...]:
-        """The occupied cells as boxes (4, 2), counter-clockwise, grown by ``inflate``."""
+    def obstacles(self, unknown: bool = False) -> tuple[np.ndarray, ...]:
+        """The occupied cells as boxes (4, 2), counter-clockwise, grown by ``inflate``.
+
+        ``unknown=True`` adds the unknown cells (the grid's pad beyond the bounds left out): a
+        planner given these can only drive where the map has seen free space.
+        """
         c, grow = self.settings.cell, self.settings.inflate
+        state = self.state()
+        mask = state == OCCUPIED
+        if unknown:
+            mask = mask | ((state == UNKNOWN) & self._inside_bounds())
         out = []
-        for j0, j1, i0, i1 in occupied_boxes(self.state() == OCCUPIED):
+        for j0, j1, i0, i1 in occupied_boxes(mask):
             xa, xb = self.x0 + i0 * c - grow, self.x0 + i1 * c + grow
             ya, yb = self.y0 + j0 * c - grow, self.y0 + j1 * c + grow
             out.append(np.array([[xa, ya], [xb, ya], [xb, yb], [xa, yb]]))
         return tuple(out)
+
+    def _inside_bounds(self) -> np.ndarray:
+        """Which cells (ny, nx) lie wholly inside the bounds."""
+        c = self.settings.cell
+        xmin, xmax, ymin, ymax = self.bounds
+        x = self.x0 + np.arange(self.nx) * c
+        y = self.y0 + np.arange(self.ny) * c
+        rows = (y >= ymin - 1e-9) & (y + c <= ymax + 1e-9)
+        return rows[:, None] & ((x >= xmin - 1e-9) & (x + c <= xmax + 1e-9))
 
 
 def occupied_boxes(mask: np.ndarray) -> list[tuple[int, int, int, int]]:
