@@ -71,7 +71,25 @@ class Candidate:
 
 def free_slots(lot_map: LotMap, rows: Sequence[dict], vehicle: Vehicle,
                settings: SlotSettings | None = None) -> list[Candidate]:  # fmt: skip
-    """The candidates of every row (module docstring), row by row, along +x within a row."""
+    """The candidates of every row (module docstring), row by row, along +x within a row.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from parkplan.sim.lotmap import LotMap
+    >>> from parkplan.sim.sensor import RangeSensor
+    >>> from parkplan.world.aisles import AisleRanges, aisle_lot
+    >>> sc = aisle_lot("perpendicular", np.random.default_rng(1), AisleRanges(stalls=(20, 20)))
+    >>> sensor, seen = RangeSensor(sc.obstacles, vehicle=sc.vehicle), LotMap(sc.bounds)
+    >>> rng = np.random.default_rng(0)
+    >>> for x in np.arange(sc.start[0], sc.bounds[1] - 3.0, 2.0):
+    ...     seen.add(sensor.scan(np.array([x, sc.start[1], 0.0]), rng))
+    >>> found = free_slots(seen, sc.meta["rows"], sc.vehicle)
+    >>> [c.index for c in found] == [i for i, s in enumerate(sc.meta["rows"][0]["stalls"]) if not s["taken"]]
+    True
+    >>> choose(found, sc.start, sc.vehicle, aisle_axis(sc.meta)).index == sc.meta["goal_stall"]
+    True
+    """
     s = settings or SlotSettings()
     out: list[Candidate] = []
     for r, row in enumerate(rows):
@@ -120,7 +138,7 @@ def _parallel_gaps(lot_map: LotMap, r: int, row: dict, vehicle: Vehicle, s: Slot
     return out
 
 
-def choose(candidates: Sequence[Candidate], pose: np.ndarray, vehicle: Vehicle,
+def choose(candidates: Sequence[Candidate], pose: np.ndarray, vehicle: Vehicle | None = None,
            axis: np.ndarray | None = None) -> Candidate | None:  # fmt: skip
     """The nearest candidate ahead along the aisle, else the nearest behind; None if none.
 
@@ -129,9 +147,11 @@ def choose(candidates: Sequence[Candidate], pose: np.ndarray, vehicle: Vehicle,
     measured from the car's body centre. Ahead means at or past the car's centre. Among those ahead, the
     least distance along the aisle wins (the first one the car reaches, whatever the side); if none
     is ahead the one least far behind wins, the car has to turn or reverse to reach it.
+    ``vehicle`` (default :class:`~parkplan.geometry.vehicle.Vehicle`) places the body centres.
     """
     if not candidates:
         return None
+    vehicle = vehicle or Vehicle()
     x, y, yaw = (float(v) for v in pose)
     u = np.array([math.cos(yaw), math.sin(yaw)]) if axis is None else np.asarray(axis, dtype=float)
     u = u / np.linalg.norm(u)
