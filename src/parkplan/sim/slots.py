@@ -17,8 +17,8 @@ and the pose our car would park at in each. What the map says about them
   at 1.25 it took 7 moves and 11.5 s, at 1.15 19 moves (PERFORMANCE.md, "Tight parallel slots").
   A driver who sees a shorter gap drives on, and so does this rule. The measured gap is short of
   the true one by up to a cell at each end (a column with any occupied cell is not clear), so it
-  errs on the safe side. A gap never reaches
-  past the row's first and last bay, where the lot says nothing of the lane.
+  errs on the safe side. A gap never reaches past the row's first and last bay, where the lot
+  says nothing of the lane.
 
 :func:`choose` then takes the nearest candidate ahead along the aisle (its rule is in its
 docstring). Rows are along +x, as an aisle lot lays them out; a lot turned some other way is to be
