@@ -676,6 +676,20 @@ def serve(target, host, port, workers, max_time_limit, fmt, vehicle) -> None:
     run_server(scenario, settings)
 
 
+def _aisle_target(target: str, vehicle: str | None) -> Scenario:
+    """``aisle:KIND[:SEED]``: a generated aisle lot (:mod:`parkplan.world.aisles`)."""
+    from parkplan.geometry.vehicle import TPCAP_VEHICLE, Vehicle
+    from parkplan.world.aisles import KINDS, aisle_lot
+
+    parts = target.split(":")
+    if len(parts) not in (2, 3) or parts[1] not in KINDS or (len(parts) == 3 and not parts[2].isdigit()):
+        raise InputError(f"{target}: an aisle lot is aisle:KIND[:SEED], KIND one of {', '.join(KINDS)}, "
+                         "SEED a whole number")
+    seed = int(parts[2]) if len(parts) == 3 else 0
+    car = TPCAP_VEHICLE if vehicle == "tpcap" else Vehicle()
+    return aisle_lot(parts[1], np.random.default_rng(seed), vehicle=car, name=target)
+
+
 def _check_listen(host: str, port: int) -> None:
     """Fail before the planners start if ``host:port`` cannot be listened on."""
     import socket
@@ -706,9 +720,13 @@ def _check_listen(host: str, port: int) -> None:
 @click.option("--format", "fmt", type=click.Choice(["json", "tpcap"]), default=None,
               help="Input format (default: by extension).")
 @click.option("--vehicle", type=click.Choice(["default", "tpcap"]), default=None, help="Vehicle preset.")
-def simulate(target, noise, seed, crossing, out, animate_out, fmt, vehicle) -> None:
+@click.option("--explore", is_flag=True, default=False,
+              help="The parked cars are unknown: drive the aisle, map it, find a free stall and park "
+                   "(TARGET an aisle lot: a file, or aisle:KIND[:SEED]).")
+def simulate(target, noise, seed, crossing, out, animate_out, fmt, vehicle, explore) -> None:
     """Drive a plan in closed loop: a car with actuator lags and noisy sensors tracks the
-    trajectory, replans on the way and parks. TARGET as for plan."""
+    trajectory, replans on the way and parks. TARGET as for plan, or aisle:KIND[:SEED] (a
+    generated aisle of 20-40 stalls)."""
     from parkplan.sim.report import crossing_walker, run_document, summary_lines
 
     if not (math.isfinite(noise) and noise >= 0):
@@ -717,7 +735,13 @@ def simulate(target, noise, seed, crossing, out, animate_out, fmt, vehicle) -> N
         _check_out_file("--out", out)
     if animate_out:
         _animation_file(animate_out)
-    scenario = load_target(target, fmt, vehicle)
+    if target.startswith("aisle:"):
+        scenario = _aisle_target(target, vehicle)
+    else:
+        scenario = load_target(target, fmt, vehicle)
+    if explore and not {"rows", "aisle"} <= set(scenario.meta):
+        raise InputError(f"--explore: {target} is not an aisle lot (its layout of rows and aisle is "
+                         "missing); use aisle:KIND[:SEED] or a file written from parkplan.world.aisles")
     from parkplan.planning.planner import warm_up
     from parkplan.sim.car import CarSettings
     from parkplan.sim.run import SimSettings
@@ -725,7 +749,14 @@ def simulate(target, noise, seed, crossing, out, animate_out, fmt, vehicle) -> N
 
     warm_up()
     movers = (crossing_walker(scenario, crossing, seed),) if crossing else ()
-    run = run_sim(scenario, SimSettings(car=CarSettings().scaled(noise)), seed=seed, movers=movers)
+    sim = SimSettings(car=CarSettings().scaled(noise))
+    if explore:
+        from parkplan.sim.explore import ExploreSettings
+        from parkplan.sim.explore import explore as run_explore
+
+        run = run_explore(scenario, ExploreSettings(sim=sim), seed=seed, movers=movers)
+    else:
+        run = run_sim(scenario, sim, seed=seed, movers=movers)
     for line in summary_lines(run):
         click.echo(line)
     if out:

@@ -18,8 +18,10 @@ def summary_lines(run: SimRun) -> list[str]:
         f" after {run.time_to_park_s:.1f} s" if run.time_to_park_s is not None else f" at {run.t[-1]:.1f} s"
     )
     lines = [f"outcome    {run.outcome} ({run.reason}){when}"]
-    first = run.replans[0]
-    lines.append(f"plan       {first.status} in {1e3 * first.time_s:.1f} ms ({first.stop_reason})")
+    if run.replans:
+        first = run.replans[0]
+        lines.append(f"plan       {first.status} in {1e3 * first.time_s:.1f} ms at {first.t:.1f} s "
+                     f"({first.reason}: {first.stop_reason})")
     again = run.replans[1:]
     times = ", ".join(f"{r.reason} at {r.t:.1f} s ({1e3 * r.time_s:.1f} ms, {r.status})" for r in again[:4])
     more = f", and {len(again) - 4} more" if len(again) > 4 else ""
@@ -32,6 +34,12 @@ def summary_lines(run: SimRun) -> list[str]:
         f"executed   min clearance {run.min_clearance:.3f} m; verifier {verdict} (swept footprint of the "
         f"executed states)"
     )
+    slot = run.extra.get("slot")
+    if "scans" in run.extra:
+        chosen = "none" if slot is None else f"stall {slot['index']} of row {slot['row']} ({slot['kind']})"
+        dropped = run.extra.get("dropped") or []
+        lines.append(f"explored   {run.extra['scans']} scans; slot {chosen}"
+                     + (f"; {len(dropped)} given up on the way" if dropped else ""))
     if run.waits_s > 0:
         lines.append(f"waited     {run.waits_s:.1f} s for moving obstacles")
     return lines

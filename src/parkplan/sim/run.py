@@ -248,13 +248,14 @@ def _blocked(vehicle: Vehicle, path: np.ndarray, polygons: list[np.ndarray], mar
 class _Loop:
     """The state of one run while it goes (module docstring)."""
 
-    def __init__(self, scenario: Scenario, s: SimSettings, seed, appearances, movers, car_start) -> None:
+    def __init__(self, scenario: Scenario, s: SimSettings, seed, appearances, movers, car_start,
+                 planner: bool = True) -> None:  # fmt: skip
         self.sc, self.s, self.vehicle = scenario, s, scenario.vehicle
         self.car_rng, self.plan_rng = _rngs(seed)
         self.world = _World(scenario.obstacles, tuple(movers))
         self.known = list(scenario.obstacles)
         self.appearances = sorted(appearances, key=lambda a: a.t)
-        self.planner = ParkingPlanner(scenario, s.planner)
+        self.planner = ParkingPlanner(scenario, s.planner) if planner else None
         self.replans: list[Replan] = []
         self.plans: list[PlanResult] = []
         start = scenario.start if car_start is None else np.asarray(car_start, dtype=float)
@@ -270,8 +271,7 @@ class _Loop:
         if pose is None:
             result = self.planner.plan(self.plan_rng)
         else:
-            obstacles = self.known if len(self.known) != len(self.planner.scenario.obstacles) else None
-            result = self.planner.replan(pose, obstacles, seed=self.plan_rng)
+            result = self.planner.replan(pose, self.known_obstacles(), seed=self.plan_rng)
         start = self.planner.scenario.start
         self.replans.append(
             Replan(
@@ -289,6 +289,10 @@ class _Loop:
         else:
             self.tracker = None
         return result
+
+    def known_obstacles(self) -> list[np.ndarray]:
+        """The obstacles the car knows of (here: the scenario's and those that appeared)."""
+        return self.known
 
     def appear(self, t: float) -> None:
         while self.appearances and self.appearances[0].t <= t:
