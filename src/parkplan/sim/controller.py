@@ -16,6 +16,12 @@ curvature and the steering). Chosen over pure pursuit, whose look-ahead cuts the
 short, sharp runs parking is made of, and over an MPC, whose solver would cost more per tick than
 the plan.
 
+The reference curvature is read a little ahead (the travel of ``steer_lag_s``), so that wheels
+that lag their command turn in time; and when the wheels are behind their command by more than
+``slow_steer_error`` (the steering rate is limited), the speed is cut, to ``min_speed_share`` at
+``slow_span`` more, so that the car turns as far per metre as the plan asks (velocity limits from
+the steering rate, as production stacks' velocity smoothers apply them).
+
 Speed is the reference speed at the projection, at least ``creep_speed`` (the reference is 0 at a
 run's first sample), at most what stops the car at the run's end with ``brake_share`` of the
 acceleration limit after the speed lag, but never under ``final_speed`` until the end. At the end
@@ -49,6 +55,10 @@ class ControllerSettings:
     steer_ready: float = setting(0.03, positive)
     standstill: float = setting(0.01, positive)
     window: int = setting(40, positive)
+    steer_lag_s: float = setting(0.1, non_negative)
+    slow_steer_error: float = setting(0.03, non_negative)
+    slow_span: float = setting(0.15, positive)
+    min_speed_share: float = setting(0.2, positive)
 
     def __post_init__(self) -> None:
         validate(self, "controller.")
@@ -172,10 +182,16 @@ class Tracker:
         self.errors = Errors(lateral, _wrap(pose[2] - ref_yaw), s_here, run.length - s_here, j)
         return self.errors
 
-    def _steer(self, run: Run, e: Errors) -> float:
-        """Rear-wheel feedback (module docstring), for the mirrored car in reverse."""
+    def _ahead(self, run: Run, e: Errors, v_now: float) -> int:
+        """The sample the steering lag will have reached: ``steer_lag_s`` of travel ahead."""
+        s_ahead = e.s + abs(v_now) * self.s.steer_lag_s
+        return int(min(np.searchsorted(run.s, s_ahead), len(run.s) - 1))
+
+    def _steer(self, run: Run, e: Errors, v_now: float = 0.0) -> float:
+        """Rear-wheel feedback (module docstring), for the mirrored car in reverse, with the
+        reference curvature read ``steer_lag_s`` ahead so the lagging wheels turn in time."""
         d, veh = run.direction, self.vehicle
-        kappa = math.tan(run.steer[e.index]) / veh.wheelbase * d
+        kappa = math.tan(run.steer[max(e.index, self._ahead(run, e, v_now))]) / veh.wheelbase * d
         lateral = e.lateral * d
         th = e.heading
         sinc = math.sin(th) / th if abs(th) > 1e-6 else 1.0
@@ -212,4 +228,8 @@ class Tracker:
                 return Command(0.0, steer_meas, "done")
             self.phase = "align"
             return Command(0.0, float(self.runs[self.run].steer[0]), "align")
-        return Command(self._speed(run, e, v_meas), self._steer(run, e), "drive")
+        steer = self._steer(run, e, v_meas)
+        # wheels behind their command: slow down, so the car turns as far per metre as asked
+        behind = max(abs(steer - steer_meas) - self.s.slow_steer_error, 0.0) / self.s.slow_span
+        share = max(1.0 - behind, self.s.min_speed_share)
+        return Command(self._speed(run, e, v_meas) * share, steer, "drive")

@@ -270,6 +270,8 @@ def explore(
         m = ex.car.measure()
         est = ex.estimate.update(m, dt)
         reason = ex.pending or ex.off_track()
+        if reason is None and ex.about_to_touch(est, m.v, m.steer):
+            reason = "about to touch an obstacle"
         if reason is not None:
             cmd = Command(0.0, m.steer, "replan")
             if abs(m.v) <= s.sim.controller.standstill:

@@ -11,9 +11,11 @@ The loop, at the car's control rate (:class:`~parkplan.sim.car.CarSettings`):
    tolerance, the car stops, then :meth:`~parkplan.planning.planner.ParkingPlanner.replan` plans
    from its estimated pose (the target tree kept, the collision model rebuilt only when the
    obstacles changed); at most ``max_replans`` times;
-4. a moving obstacle (:class:`Mover`) within ``wait_distance`` of the path ahead, now or within
+4. the guard: when the body, half a second ahead at the present speed and steering, would come
+   within ``guard_margin`` of a known obstacle, the car stops and replans (an emergency brake);
+5. a moving obstacle (:class:`Mover`) within ``wait_distance`` of the path ahead, now or within
    ``wait_horizon_s``, makes the car stop and wait;
-5. the tracking controller (:mod:`parkplan.sim.controller`) commands speed and steering, and the
+6. the tracking controller (:mod:`parkplan.sim.controller`) commands speed and steering, and the
    car moves; a body that touches an obstacle (true world, movers included) ends the run as a
    collision.
 
@@ -59,8 +61,8 @@ class SimSettings:
     estimator: EstimatorSettings = field(default_factory=EstimatorSettings)
     controller: ControllerSettings = field(default_factory=ControllerSettings)
     planner: PlannerSettings = field(default_factory=lambda: CLOSED_LOOP_PLANNER)
-    replan_lateral: float = setting(0.35, positive)
-    replan_heading: float = setting(math.radians(15.0), positive)
+    replan_lateral: float = setting(0.2, positive)
+    replan_heading: float = setting(math.radians(8.0), positive)
     replan_every_s: float | None = setting(None, optional(positive))
     max_replans: int = setting(12, integer(0))
     time_limit_s: float = setting(240.0, positive)
@@ -69,6 +71,8 @@ class SimSettings:
     wait_distance: float = setting(4.0, non_negative)
     wait_horizon_s: float = setting(2.0, non_negative)
     margin: float = setting(0.0, in_range(0.0, 1.0))
+    guard_s: float = setting(0.5, non_negative)
+    guard_margin: float = setting(0.01, non_negative)
 
     def __post_init__(self) -> None:
         validate(self, "sim.")
@@ -265,6 +269,7 @@ class _Loop:
         self.pending: str | None = None
         self.log: dict[str, list] = {"t": [], "states": [], "estimates": [], "commands": [], "phases": []}
         self.waits = 0.0
+        self._guard_tree, self._guard_n = None, -1
 
     def plan(self, t: float, reason: str, pose: np.ndarray | None) -> PlanResult:
         t0 = time.perf_counter()
@@ -317,6 +322,28 @@ class _Loop:
         body = shapely.Polygon(self.vehicle.footprint(self.car.state.pose))
         polys = self.world.predicted(t, horizon, body)
         return _blocked(self.vehicle, near, polys, 0.3)
+
+    def about_to_touch(self, est: np.ndarray, v: float, steer: float) -> bool:
+        """The guard: would the body, where the car will be after ``guard_s`` at this speed and
+        steering (from its estimate), come within ``guard_margin`` of a known obstacle?"""
+        if abs(v) < 1e-3 or self.s.guard_s <= 0:
+            return False
+        known = self.known_obstacles()
+        if not known:
+            return False
+        if self._guard_tree is None or self._guard_n != len(known):
+            self._guard_tree, self._guard_n = shapely.STRtree([shapely.Polygon(p) for p in known]), len(known)
+        ds = v * self.s.guard_s
+        kappa = math.tan(steer) / self.vehicle.wheelbase
+        x, y, yaw = est
+        turn = kappa * ds
+        if abs(turn) < 1e-9:
+            ahead = np.array([x + ds * math.cos(yaw), y + ds * math.sin(yaw), yaw])
+        else:
+            ahead = np.array([x + (math.sin(yaw + turn) - math.sin(yaw)) / kappa,
+                              y - (math.cos(yaw + turn) - math.cos(yaw)) / kappa, yaw + turn])  # fmt: skip
+        body = shapely.Polygon(self.vehicle.footprint(ahead, self.s.guard_margin))
+        return bool(len(self._guard_tree.query(body, predicate="intersects")))
 
     def off_track(self) -> str | None:
         tr, s = self.tracker, self.s
@@ -374,6 +401,8 @@ def simulate(
         m = loop.car.measure()
         est = loop.estimate.update(m, dt)
         reason = loop.pending or loop.off_track()
+        if reason is None and loop.about_to_touch(est, m.v, m.steer):
+            reason = "about to touch an obstacle"
         if reason is None and s.replan_every_s and loop.replans[-1].t + s.replan_every_s <= t:
             reason = "timer"
         if reason is not None:
