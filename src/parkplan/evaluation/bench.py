@@ -2,8 +2,9 @@
 
 :func:`run_bench` runs ``trials`` trials of every method on every scenario. Trial ``i`` uses the
 seed ``seed + i`` for every method, so the methods see the same random streams. Each trial runs
-in a worker process (``concurrent.futures.ProcessPoolExecutor``; ``workers=1`` runs in this
-process instead), which plans, runs the independent verifier (:mod:`parkplan.verify`) and turns
+on an engine (:mod:`parkplan.evaluation.engines`: worker processes on this machine by default,
+``workers=1`` in this process, or a Dask cluster), in chunks of trials per task, which plans, runs
+the independent verifier (:mod:`parkplan.verify`) and turns
 the result into one flat record (:func:`run_trial`, fields in :data:`RECORD_FIELDS`). A trial that
 raises becomes a record with status ``"error"`` and the message; nothing is dropped. A trial
 counts as a success only when the planner reports success *and* the verifier accepts the path.
@@ -24,9 +25,9 @@ Outputs in ``out_dir``:
 Choices where the issue is silent:
 
 * "Time" is the planner's ``total_time_s`` (target tree, search and smoothing; not the
-  trajectory stage, whose time is ``trajectory_time_s``, nor the verifier). Each worker first
-  runs every method briefly on one scenario of each slot kind, so that compiling or loading the
-  kernels does not land in the first trials' times. Trials run
+  trajectory stage, whose time is ``trajectory_time_s``, nor the verifier). Each worker process
+  runs every method briefly on the first scenario of each slot kind it gets, before that trial
+  (:func:`warm_once`), so that compiling or loading the kernels does not land in any trial's time. Trials run
   concurrently on ``workers`` processes, so on a machine with fewer free cores than workers (or
   other load) the times grow.
 * Steps and times are summarised over the successful trials (as Table 1 does, which reports
@@ -56,7 +57,6 @@ import sys
 import time
 from collections import Counter
 from collections.abc import Callable, Iterable, Mapping, Sequence
-from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import asdict, dataclass, field
 from functools import partial
 from pathlib import Path as FilePath
@@ -74,6 +74,7 @@ from parkplan.checks import (
     setting,
     validate,
 )
+from parkplan.evaluation.engines import EngineSettings, chunk_size, chunked, open_engine
 from parkplan.world.jsonio import dumps, jsonable
 from parkplan.world.result import SOURCE_RRT, Path, PlanResult
 from parkplan.world.scenario import Scenario
@@ -415,7 +416,14 @@ def _fill_trajectory(rec: dict, scenario: Scenario, result: PlanResult, s: Bench
 def run_trial(label: str, scenario: Scenario, name: str, method: BenchMethod, seed: int,
               settings: BenchSettings) -> dict:
     """Plan, verify and describe one trial as a record; an exception becomes status ``"error"``."""
+    return plan_trial(label, scenario, name, method, seed, settings)[0]
+
+
+def plan_trial(label: str, scenario: Scenario, name: str, method: BenchMethod, seed: int,
+               settings: BenchSettings) -> tuple[dict, PlanResult | None]:
+    """:func:`run_trial`'s record and the planner's result (None when the trial raised)."""
     rec = _blank(label, name, seed)
+    result = None
     t0 = time.perf_counter()
     try:
         result = method.run(scenario, seed, settings.stop, settings.max_steps, settings.time_limit_s)
@@ -424,26 +432,37 @@ def run_trial(label: str, scenario: Scenario, name: str, method: BenchMethod, se
         rec.update({"status": "error", "success": False, "verified": False,
                     "error": f"{type(err).__name__}: {err}"})
     rec["wall_time_s"] = time.perf_counter() - t0
-    return jsonable(rec)
+    return jsonable(rec), result
+
+
+#: The (method, kind) pairs this process has warmed up (:func:`warm_once`).
+_WARMED: set[tuple[str, str | None]] = set()
+
+
+def warm_once(label: str, scenario: Scenario, name: str, method: BenchMethod) -> None:
+    """Warm ``method`` up on ``scenario`` unless this process already did for its kind: once per
+    worker process and kind, before the first trial, so loading kernels stays out of every
+    trial's times. The kind is the slot kind, since the target trees differ by kind; a TPCAP case
+    is a kind of its own, as its target tree may need the shuffle or search kernels."""
+    key = (name, label if scenario.meta.get("source") == "tpcap" else scenario.slot)
+    if key not in _WARMED:
+        _warm_up([(method, scenario)])
+        _WARMED.add(key)
 
 
 def _warm_up(jobs: Sequence[tuple[BenchMethod, Scenario]]) -> None:
-    """Run each method briefly on one scenario of each slot kind (the target trees differ by
-    kind), so that compiling or loading kernels stays out of the trials' times."""
+    """Run each method briefly on each scenario."""
     for method, scenario in jobs:
         # A method that fails here fails (and is recorded) in its trials too.
         with contextlib.suppress(Exception):
             method.run(scenario, 0, "early", 1000, 5.0)
 
 
-def _warm_up_jobs(tasks: Sequence[tuple]) -> list[tuple[BenchMethod, Scenario]]:
-    jobs: dict[tuple[str, str | None], tuple[BenchMethod, Scenario]] = {}
-    for label, scenario, name, method, _, _ in tasks:
-        # A TPCAP case has no slot kind, and its target tree may need the shuffle or search
-        # kernels: warm up on every case, or the first case of each strategy pays their loading.
-        kind = label if scenario.meta.get("source") == "tpcap" else scenario.slot
-        jobs.setdefault((name, kind), (method, scenario))
-    return list(jobs.values())
+def _bench_item(task: tuple) -> dict:
+    """One bench trial as a worker runs it: warm up once per kind, then :func:`run_trial`."""
+    label, scenario, name, method, _, _ = task
+    warm_once(label, scenario, name, method)
+    return run_trial(*task)
 
 
 # ----------------------------------------------------------------------------------- summary
@@ -800,24 +819,22 @@ def _tasks(scenarios: Mapping[str, Scenario], methods: Sequence[str], s: BenchSe
             for label, sc in scenarios.items() for name in methods for i in range(s.trials)]
 
 
-def _execute(tasks: list[tuple], workers: int, sink: Callable[[dict], None]) -> None:
-    """Run every task, in this process (one worker) or a pool, handing each record to ``sink``."""
-    jobs = _warm_up_jobs(tasks)
-    if workers == 1:
-        _warm_up(jobs)
-        for t in tasks:
-            sink(run_trial(*t))
-        return
-    with ProcessPoolExecutor(max_workers=workers, initializer=_warm_up, initargs=(jobs,)) as pool:
-        futures = {pool.submit(run_trial, *t): t for t in tasks}
-        for fut in as_completed(futures):
-            try:
-                rec = fut.result()
-            except Exception as err:  # a dead worker still yields a record
-                label, _, name, _, seed, _ = futures[fut]
-                rec = _blank(label, name, seed)
-                rec.update({"status": "error", "error": f"{type(err).__name__}: {err}"})
-            sink(rec)
+def _execute(tasks: list[tuple], engine: EngineSettings, sink: Callable[[dict], None]) -> tuple[str, int]:
+    """Run every task on the engine, handing each record to ``sink``; a chunk the engine lost (its
+    worker died every time) still yields a record per task. Returns the engine's description and
+    its workers."""
+    with open_engine(engine, len(tasks)) as eng:
+        size = chunk_size(len(tasks), eng.workers, engine.chunk_size)
+        for _, chunk, out in eng.map(_bench_item, chunked(tasks, size)):
+            if isinstance(out, BaseException):
+                for label, _, name, _, seed, _ in chunk:
+                    rec = _blank(label, name, seed)
+                    rec.update({"status": "error", "error": f"{type(out).__name__}: {out}"})
+                    sink(rec)
+            else:
+                for rec in out.results:
+                    sink(rec)
+        return eng.description, eng.workers
 
 
 def run_bench(
@@ -827,6 +844,7 @@ def run_bench(
     out_dir: str | FilePath | None = None,
     progress: bool = False,
     command: str | None = None,
+    engine: EngineSettings | None = None,
 ) -> BenchReport:
     """Run the benchmark and (with ``out_dir``) write ``runs.jsonl``, ``summary.json``, ``summary.md``.
 
@@ -845,6 +863,9 @@ def run_bench(
         Show a progress bar on stderr.
     command : str, optional
         The command line, for the report.
+    engine : EngineSettings, optional
+        Where the trials run (:mod:`parkplan.evaluation.engines`); by default local processes,
+        ``settings.workers`` of them.
 
     Returns
     -------
@@ -867,7 +888,7 @@ def run_bench(
     if not scenarios:
         raise ValueError("scenarios: none given")
     tasks = _tasks(scenarios, methods, s)
-    workers = min(s.n_workers, len(tasks))
+    engine = engine or EngineSettings(workers=s.workers)
     out = FilePath(out_dir) if out_dir is not None else None
     if out is not None:
         out.mkdir(parents=True, exist_ok=True)
@@ -886,11 +907,12 @@ def run_bench(
             bar.update()
             bar.set_postfix(failed=failed, refresh=False)
 
-        _execute(tasks, workers, sink)
+        where, workers = _execute(tasks, engine, sink)
     wall = time.perf_counter() - t0
     order = {(lab, m): k for k, (lab, m) in enumerate((lab, m) for lab in scenarios for m in methods)}
     records.sort(key=lambda r: (order[(r["scenario"], r["method"])], r["seed"]))
     summary = build_summary(records, scenarios, methods, s, workers, wall, command, tpcap_classes(scenarios))
+    summary["engine"] = where
     report = BenchReport(records, summary)
     if out is not None:
         report.files = write_outputs(out, records, summary)
