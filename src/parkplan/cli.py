@@ -1,4 +1,4 @@
-"""Command-line interface: ``parkplan plan``, ``scenario``, ``bench``, ``figures``.
+"""Command-line interface: ``parkplan plan``, ``scenario``, ``bench``, ``batch``, ``figures``.
 
 Bad input ends with one line ``error: <field>: <problem>`` and exit status 2, click's own usage
 errors included, and output paths are checked before any planning; a plan that fails (or fails
@@ -15,6 +15,7 @@ from pathlib import Path
 import click
 import numpy as np
 
+from parkplan.evaluation.engines import EngineError
 from parkplan.world.result import SOURCE_RRT, SOURCE_SHORTCUT, SOURCE_TREE
 from parkplan.world.scenario import SLOT_KINDS, Scenario, ScenarioError
 from parkplan.world.sources import load_source
@@ -145,6 +146,52 @@ def _limit(option: str, value: float | None) -> float | None:
     if value is not None and not (math.isfinite(value) and value > 0):
         raise InputError(f"{option}: must be a positive number, got {value:g}")
     return value
+
+
+def _engine_options(command):
+    """``--engine``, ``--scheduler`` and ``--chunk-size``, shared by ``bench`` and ``batch``."""
+    command = click.option("--chunk-size", type=int, default=None,
+                           help="Trials per task (default: up to 32, at least 8 tasks per worker).")(command)
+    command = click.option("--scheduler", default=None,
+                           help="Address of a running dask.distributed scheduler (with --engine dask; "
+                                "without it a LocalCluster is started).")(command)
+    return click.option("--engine", type=click.Choice(["local", "dask"]), default="local", show_default=True,
+                        help="local: worker processes on this machine; dask: a Dask cluster "
+                             "(pip install 'parkplan[dask]').")(command)
+
+
+def _option_problem(message: str) -> str:
+    """A settings error ``field: problem`` as ``--option: problem``."""
+    name, _, problem = message.partition(":")
+    option = {"time_limit_s": "--time-limit"}.get(name, "--" + name.replace("_", "-"))
+    return f"{option}:{problem}"
+
+
+def _engine_settings(engine: str, scheduler: str | None, workers: int | None, chunk_size: int | None):
+    """The engine the options ask for, checked before any work (Dask installed, sizes at least 1)."""
+    from parkplan.evaluation.engines import EngineSettings
+
+    if chunk_size is not None and chunk_size < 1:
+        raise InputError(f"--chunk-size: must be at least 1, got {chunk_size}")
+    if scheduler is not None and engine != "dask":
+        raise InputError("--scheduler: needs --engine dask")
+    if engine == "dask":
+        import importlib.util
+
+        if importlib.util.find_spec("distributed") is None:
+            raise InputError("--engine: dask needs Dask, which is not installed: "
+                             "pip install 'parkplan[dask]'")
+    try:
+        return EngineSettings(engine=engine, workers=workers, scheduler=scheduler, chunk_size=chunk_size)
+    except ValueError as err:
+        raise InputError(_option_problem(str(err))) from None
+
+
+def _engine_problem(message: str, scheduler: str | None) -> str:
+    """An engine error as ``--option: problem``."""
+    if scheduler is not None and message.startswith("scheduler "):
+        return f"--scheduler: {message.removeprefix('scheduler ')}"
+    return f"--engine: {message}"
 
 
 @click.group(cls=_Group)
@@ -400,8 +447,9 @@ def scenario(name, out, vehicle) -> None:
 @click.option("--workers", type=int, default=None, help="Worker processes (default: all cores).")
 @click.option("--out", type=click.Path(file_okay=False), default="bench-out", show_default=True,
               help="Folder for runs.jsonl, summary.json and summary.md.")
+@_engine_options
 def bench(scenarios, tpcap_dir, methods, trials, seed, stop, max_steps, time_limit, max_steer_deg, workers,
-          out) -> None:
+          out, engine, scheduler, chunk_size) -> None:
     """Run seeded trials of every method on every scenario and compare with the paper's Table 1."""
     from parkplan.evaluation.bench import METHODS, BenchSettings, run_bench
 
@@ -433,9 +481,14 @@ def bench(scenarios, tpcap_dir, methods, trials, seed, stop, max_steps, time_lim
         name, problem = str(err).split(":", 1)
         option = {"time_limit_s": "--time-limit"}.get(name, "--" + name.replace("_", "-"))
         raise InputError(f"{option}:{problem}") from None
+    engine_settings = _engine_settings(engine, scheduler, workers, chunk_size)
     _make_out_dir("--out", out)
     command = _bench_command(ctx.params, explicit)
-    report = run_bench(chosen, names, settings, out, progress=sys.stderr.isatty(), command=command)
+    try:
+        report = run_bench(chosen, names, settings, out, progress=sys.stderr.isatty(), command=command,
+                           engine=engine_settings)
+    except EngineError as err:
+        raise InputError(_engine_problem(str(err), scheduler)) from None
     n = len(report.records)
     ok = sum(r["success"] for r in report.records)
     click.echo(f"{n} trials in {report.summary['wall_time_s']:.1f} s: {ok} succeeded, {n - ok} failed; "
@@ -506,6 +559,129 @@ def _bench_command(params: dict, scenarios_given: bool) -> str:
             continue
         flag = "--tpcap" if key == "tpcap_dir" else "--" + key.replace("_", "-")
         parts += [flag, str(value)]
+    return shlex.join(parts)
+
+
+@main.command()
+@click.argument("inputs", nargs=-1, required=True)
+@click.option("--out", type=click.Path(file_okay=False), required=True,
+              help="The dataset folder (Parquet part files and _meta.json).")
+@click.option("--methods", default="model", show_default=True,
+              help="Comma list of rrt, model, hybrid-astar and, with the ompl extra, ompl-*.")
+@click.option("--trials", type=int, default=1, show_default=True,
+              help="Seeds per problem and method: seed, seed + 1, ...")
+@click.option("--seed", type=click.IntRange(min=0), default=0, show_default=True,
+              help="The first seed (a non-negative integer).")
+@click.option("--stop", type=click.Choice(["paper", "early", "anytime"]), default="early", show_default=True,
+              help="early: stop at the first connection; paper: check after every 1000 steps; anytime: "
+                   "keep searching until the time limit (default 1 s here) and return the cheapest path.")
+@click.option("--max-steps", type=int, default=None, help="Step budget per trial (default: the method's).")
+@click.option("--time-limit", type=float, default=None, help="Time budget per trial [s] (default: its own).")
+@click.option("--workers", type=int, default=None,
+              help="Worker processes (local engine, or the dask LocalCluster; default: all cores).")
+@_engine_options
+@click.option("--resume", is_flag=True, help="Finish the dataset at --out: plan only what it lacks.")
+@click.option("--overwrite", is_flag=True, help="Replace the dataset at --out.")
+def batch(inputs, out, methods, trials, seed, stop, max_steps, time_limit, workers, engine, scheduler,
+          chunk_size, resume, overwrite) -> None:
+    """Plan every problem of INPUTS and write one verified row per (problem, method, seed) to a Parquet
+    dataset. INPUTS: scenario files (.json), TPCAP cases (.csv), folders of them, built-in lot names,
+    and generated sets generate:KIND:N[:seed=S] (KIND perpendicular, parallel or echelon)."""
+    from parkplan.evaluation.batch import BatchSettings, DatasetError, import_pyarrow, resolve_inputs
+    from parkplan.evaluation.batch import run_batch as run
+
+    if resume and overwrite:
+        raise InputError("--overwrite: cannot be given with --resume (resume keeps the dataset, overwrite "
+                         "replaces it)")
+    for opt, value in (("--trials", trials), ("--max-steps", max_steps), ("--workers", workers)):
+        if value is not None and value < 1:
+            raise InputError(f"{opt}: must be at least 1, got {value}")
+    if time_limit is not None and not time_limit > 0:
+        raise InputError(f"--time-limit: must be positive, got {time_limit:g}")
+    names = tuple(m.strip() for m in methods.split(",") if m.strip())
+    try:
+        settings = BatchSettings(methods=names, trials=trials, seed=seed, stop=stop, max_steps=max_steps,
+                                 time_limit_s=ANYTIME_S if stop == "anytime" and time_limit is None
+                                 else time_limit)
+    except ValueError as err:
+        raise InputError(_option_problem(str(err))) from None
+    engine_settings = _engine_settings(engine, scheduler, workers, chunk_size)
+    try:
+        import_pyarrow()
+    except ImportError as err:
+        raise InputError(f"--out: {err}") from None
+    try:
+        problems = resolve_inputs(inputs)
+    except ValueError as err:
+        raise InputError(f"INPUTS: {err}") from None
+    ctx = click.get_current_context()
+    command = _batch_command(ctx.params)
+    try:
+        report = _run_batch_with_bar(run, problems, out, settings, engine_settings, resume, overwrite,
+                                     command, list(inputs))
+    except DatasetError as err:
+        raise InputError(f"--out: {err}") from None
+    except EngineError as err:
+        raise InputError(_engine_problem(str(err), scheduler)) from None
+    except KeyboardInterrupt:
+        click.echo(f"interrupted: the dataset {out} keeps every part written; run the same command with "
+                   "--resume to finish it", err=True)
+        sys.exit(130)
+    _batch_summary(report, out)
+    if report.errors:
+        click.echo(f"error: {report.errors} trials ended in an error (see the rows' error column)", err=True)
+        sys.exit(1)
+
+
+def _run_batch_with_bar(run, problems, out, settings, engine, resume, overwrite, command, inputs):
+    """``run_batch`` with a progress bar (rate and ETA) on stderr when it is a terminal."""
+    from tqdm import tqdm
+
+    bar = tqdm(desc="batch", unit="run", file=sys.stderr, disable=not sys.stderr.isatty(), smoothing=0.05)
+    failed = 0
+
+    def on_row(row: dict) -> None:
+        nonlocal failed
+        failed += not row["success"]
+        bar.update()
+        bar.set_postfix(failed=failed, refresh=False)
+
+    def on_start(n: int) -> None:
+        bar.reset(total=n)
+
+    with bar:
+        return run(problems, out, settings, engine, resume=resume, overwrite=overwrite, command=command,
+                   inputs=inputs, on_row=on_row, on_start=on_start)
+
+
+def _batch_summary(r, out: str) -> None:
+    from parkplan.evaluation.batch import mib
+
+    if r.planned == 0:
+        click.echo(f"nothing to plan: every run is already in {out} ({r.skipped} rows)")
+        return
+    fails = ", ".join(f"{k} {v}" for k, v in sorted(r.statuses.items()) if k != "success")
+    before = f"; {r.skipped} already there" if r.skipped else ""
+    click.echo(f"batch      {r.planned} runs of {r.problems} problems: {r.successes} succeeded, "
+               f"{r.planned - r.successes} failed{f' ({fails})' if fails else ''}; "
+               f"verified {r.verified} of {r.paths} paths{before}")
+    click.echo(f"throughput {r.problems_per_s:.2f} problems/s, {r.planned / r.wall_time_s:.2f} runs/s "
+               f"({r.wall_time_s:.1f} s wall; {r.engine}, chunks of {r.chunk_size}, scheduling overhead "
+               f"{100 * r.overhead:.2f} % of task time)")
+    workers = sorted(r.worker_peak_rss.values())
+    each = ", ".join(mib(v) for v in workers) if len(workers) <= 8 else f"at most {mib(workers[-1])}"
+    click.echo(f"memory     peak RSS driver {mib(r.driver_peak_rss)}, workers {each or '-'}")
+    click.echo(f"dataset    {out}: {r.parts} part files; load with pandas.read_parquet({str(out)!r})")
+
+
+def _batch_command(params: dict) -> str:
+    import shlex
+
+    parts = ["parkplan", "batch", *params["inputs"]]
+    for key, value in params.items():
+        if key == "inputs" or value is None or value is False:
+            continue
+        parts += ["--" + key.replace("_", "-")] + ([] if value is True else [str(value)])
     return shlex.join(parts)
 
 
