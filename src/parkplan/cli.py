@@ -667,7 +667,7 @@ def _batch_summary(r, out: str) -> None:
                f"verified {r.verified} of {r.paths} paths{before}")
     click.echo(f"throughput {r.problems_per_s:.2f} problems/s, {r.planned / r.wall_time_s:.2f} runs/s "
                f"({r.wall_time_s:.1f} s wall; {r.engine}, chunks of {r.chunk_size}, scheduling overhead "
-               f"{100 * r.overhead:.2f} % of task time)")
+               f"{100 * r.overhead:.2f} % of task time, the tasks got {r.cpu_share:.2f} of a core each)")
     workers = sorted(r.worker_peak_rss.values())
     each = ", ".join(mib(v) for v in workers) if len(workers) <= 8 else f"at most {mib(workers[-1])}"
     click.echo(f"memory     peak RSS driver {mib(r.driver_peak_rss)}, workers {each or '-'}")

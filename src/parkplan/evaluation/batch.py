@@ -452,9 +452,9 @@ class BatchReport:
         cluster's, included; the throughput is ``problems / wall_time_s``).
     engine : str
         The engine's description; ``workers`` its workers, ``chunk_size`` the items per task.
-    overhead : float
-        Scheduling overhead per task as a fraction of the task's time
-        (:class:`parkplan.evaluation.engines.EngineStats`).
+    overhead, cpu_share : float
+        Scheduling overhead per task as a fraction of the task's time, and the CPU time the tasks
+        got over their wall time (:class:`parkplan.evaluation.engines.EngineStats`).
     driver_peak_rss, worker_peak_rss : int, dict
         Peak resident memory [bytes] of the driver and of every worker process (by ``host:pid``).
     memory : list of dict
@@ -475,6 +475,7 @@ class BatchReport:
     workers: int = 0
     chunk_size: int = 0
     overhead: float = 0.0
+    cpu_share: float = 1.0
     driver_peak_rss: int = 0
     worker_peak_rss: dict = field(default_factory=dict)
     memory: list = field(default_factory=list)
@@ -545,7 +546,7 @@ class _Tally:
         r.problems = len(self.problems)
         r.statuses = dict(self.statuses)
         st = engine_stats(self.outcomes)
-        r.overhead, r.worker_peak_rss = st.overhead, st.worker_peak_rss
+        r.overhead, r.worker_peak_rss, r.cpu_share = st.overhead, st.worker_peak_rss, st.cpu_share
         r.driver_peak_rss = peak_rss_bytes()
         r.parts = len(self.ds.parts)
         return r
@@ -553,7 +554,7 @@ class _Tally:
 
 def _light(out: ChunkOutcome) -> ChunkOutcome:
     """The outcome without its rows (kept for the statistics, so memory stays flat)."""
-    return ChunkOutcome(out.index, [], out.worker, out.started, out.finished, out.peak_rss_bytes)
+    return ChunkOutcome(out.index, [], out.worker, out.started, out.finished, out.peak_rss_bytes, out.cpu_s)
 
 
 def run_batch(

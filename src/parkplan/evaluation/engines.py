@@ -122,6 +122,8 @@ class ChunkOutcome:
         Wall-clock times (``time.time()``) of the task's start and end, in that process.
     peak_rss_bytes : int
         That process's peak resident memory so far.
+    cpu_s : float
+        CPU time the task got [s] (below ``finished - started`` when other processes share the cores).
     """
 
     index: int
@@ -130,6 +132,7 @@ class ChunkOutcome:
     started: float
     finished: float
     peak_rss_bytes: int
+    cpu_s: float = 0.0
 
     @property
     def seconds(self) -> float:
@@ -148,10 +151,10 @@ def peak_rss_bytes() -> int:
 
 def run_chunk(fn: Callable[[Any], Any], index: int, items: Sequence) -> ChunkOutcome:
     """Run ``fn`` on every item of one chunk (the body of every task of every engine)."""
-    started = time.time()
+    started, cpu = time.time(), time.process_time()
     results = [fn(item) for item in items]
     return ChunkOutcome(index, results, f"{socket.gethostname()}:{os.getpid()}", started, time.time(),
-                        peak_rss_bytes())  # fmt: skip
+                        peak_rss_bytes(), time.process_time() - cpu)  # fmt: skip
 
 
 def chunk_size(n_items: int, workers: int, given: int | None = None) -> int:
@@ -386,6 +389,8 @@ class EngineStats:
         ``gap_s / task_s``: the scheduling overhead per task as a fraction of the task's time.
     worker_peak_rss : dict
         Peak RSS [bytes] of every worker process, by ``host:pid``.
+    cpu_share : float
+        CPU time over wall time inside the tasks: 1 when every worker had a core to itself.
     """
 
     tasks: int
@@ -393,6 +398,7 @@ class EngineStats:
     gap_s: float
     overhead: float
     worker_peak_rss: dict[str, int]
+    cpu_share: float = 1.0
 
 
 def engine_stats(outcomes: Iterable[ChunkOutcome]) -> EngineStats:
@@ -401,12 +407,14 @@ def engine_stats(outcomes: Iterable[ChunkOutcome]) -> EngineStats:
     by_worker: dict[str, list[ChunkOutcome]] = {}
     for o in outcomes:
         by_worker.setdefault(o.worker, []).append(o)
-    task_s = gap_s = 0.0
+    task_s = gap_s = cpu_s = 0.0
     n = 0
     for runs in by_worker.values():
         runs.sort(key=lambda o: o.started)
         n += len(runs)
         task_s += sum(o.seconds for o in runs)
+        cpu_s += sum(o.cpu_s for o in runs)
         gap_s += sum(max(0.0, b.started - a.finished) for a, b in zip(runs, runs[1:], strict=False))
     rss = {w: max(o.peak_rss_bytes for o in runs) for w, runs in by_worker.items()}
-    return EngineStats(n, task_s, gap_s, gap_s / task_s if task_s > 0 else 0.0, rss)
+    return EngineStats(n, task_s, gap_s, gap_s / task_s if task_s > 0 else 0.0, rss,
+                       cpu_s / task_s if task_s > 0 else 1.0)
