@@ -21,6 +21,7 @@ from parkplan.cli import main
 from parkplan.evaluation.bench import METHODS, BenchMethod, register_method
 from parkplan.evaluation.engines import ChunkOutcome, EngineSettings, LocalEngine, chunked, engine_stats
 from parkplan.world.scenario import scenario_from_dict
+from tests.shared import TPCAP_DIR
 
 pytest.importorskip("pyarrow", reason="the batch dataset needs pyarrow (pip install -e '.[batch]')")
 
@@ -95,6 +96,13 @@ def test_a_folder_gives_its_scenario_files_with_their_paths_as_ids(tmp_path) -> 
     (tmp_path / "empty").mkdir()
     with pytest.raises(ValueError, match="folder holds no scenario"):
         resolve_inputs([str(tmp_path / "empty")])
+
+
+@pytest.mark.skipif(not TPCAP_DIR.is_dir(), reason="the TPCAP cases (../shared/benchmarks/tpcap) are absent")
+def test_a_tpcap_folder_gives_its_cases_in_number_order_and_nothing_else() -> None:
+    problems = resolve_inputs([str(TPCAP_DIR)])  # the folder also holds cases_summary.csv
+    assert [p.id for p in problems] == [str(TPCAP_DIR / f"Case{i}.csv") for i in range(1, 21)]
+    assert problems[0].load().meta.get("source") == "tpcap"
 
 
 @pytest.mark.parametrize(("args", "message"), [

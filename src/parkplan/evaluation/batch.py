@@ -185,7 +185,8 @@ def _file_problem(target: str, given: str) -> Problem:
 
 def resolve_inputs(inputs: Iterable[str]) -> list[Problem]:
     """Every problem of ``inputs``, in order: a generator spec (:func:`generated_problems`), a
-    folder (its ``*.json`` and ``*.csv`` files, sorted by name, not recursive), a scenario file
+    folder (its ``*.json`` files sorted by name, then its TPCAP cases ``CaseN.csv`` by number, as
+    ``parkplan bench --tpcap`` finds them; not recursive), a scenario file
     (``.json``), a TPCAP case (``.csv``) or a built-in lot's name.
 
     Raises
@@ -201,9 +202,12 @@ def resolve_inputs(inputs: Iterable[str]) -> list[Problem]:
             continue
         path = FilePath(given)
         if path.is_dir():
-            files = sorted(p for p in path.iterdir() if p.is_file() and p.suffix.lower() in (".json", ".csv"))
+            from parkplan.world.tpcap import find_cases
+
+            files = sorted(p for p in path.iterdir() if p.is_file() and p.suffix.lower() == ".json")
+            files += find_cases(path)
             if not files:
-                raise ValueError(f"{given}: folder holds no scenario file (.json) or TPCAP case (.csv)")
+                raise ValueError(f"{given}: folder holds no scenario file (.json) or TPCAP case (CaseN.csv)")
             problems += [_load(str(p), given) for p in files]
         else:
             problems.append(_load(given, given))
