@@ -313,3 +313,12 @@ def test_ctrl_c_leaves_a_readable_dataset_that_resume_finishes(tmp_path) -> None
     keys = _keys(read_rows(out))
     assert len(keys) == 120 and set(keys.values()) == {1}
     assert json.loads((out / "_meta.json").read_text())["complete"]
+
+
+def test_a_trial_out_of_time_is_a_row_with_its_status(tmp_path) -> None:
+    problems = resolve_inputs(["echelon", "generate:echelon:1"])  # basic RRT needs thousands of steps here
+    report = run_batch(problems, tmp_path / "d", BatchSettings(methods=("rrt",), time_limit_s=0.01), ONE)
+    rows = read_rows(tmp_path / "d")
+    assert report.planned == len(rows) == 2
+    assert {r["status"] for r in rows} == {"time_budget_exhausted"}
+    assert not any(r["success"] for r in rows) and report.statuses == {"time_budget_exhausted": 2}

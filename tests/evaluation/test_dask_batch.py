@@ -120,3 +120,29 @@ def test_a_worker_killed_mid_batch_loses_no_problem(cluster, tmp_path) -> None:
     rows = read_rows(tmp_path / "ds")
     assert _keys(rows) == Counter({(p.id, "model", 0): 1 for p in problems})
     assert report.planned == 80 and "error" not in report.statuses  # the lost tasks ran again elsewhere
+
+
+def test_bench_runs_on_the_cluster_with_the_records_of_the_local_engine(cluster) -> None:
+    from parkplan.evaluation.bench import TIME_FIELDS, BenchSettings, resolve_scenarios, run_bench
+
+    scenarios = resolve_scenarios(["perpendicular", "random:echelon:3:2"])
+    s = BenchSettings(trials=3, stop="early", workers=2)
+    on_dask = run_bench(scenarios, ["model"], s, engine=EngineSettings(engine="dask", scheduler=cluster))
+    local = run_bench(scenarios, ["model"], s)
+    assert "scheduler" in on_dask.summary["engine"] and on_dask.summary["settings"]["workers"] == 2
+
+    def untimed(records: list[dict]) -> list[dict]:
+        return [{k: v for k, v in r.items() if k not in TIME_FIELDS} for r in records]
+
+    assert len(on_dask.records) == 12 and untimed(on_dask.records) == untimed(local.records)
+
+
+def test_an_unreachable_scheduler_is_a_clear_error_after_the_timeout() -> None:
+    import time
+
+    from parkplan.evaluation.engines import EngineError, open_engine
+
+    t0 = time.perf_counter()
+    with pytest.raises(EngineError, match=r"^scheduler tcp://127.0.0.1:9: cannot reach it within 1 s"):
+        open_engine(EngineSettings(engine="dask", scheduler="tcp://127.0.0.1:9", connect_timeout_s=1.0))
+    assert time.perf_counter() - t0 < 10
