@@ -191,6 +191,10 @@ class Engine:
     def close(self) -> None:
         """Stop the workers this engine started (idempotent)."""
 
+    def abort(self) -> None:
+        """Stop at once, dropping the tasks in flight (after Ctrl-C or an error in the driver)."""
+        self.close()
+
     @property
     def description(self) -> str:
         return f"{type(self).__name__} ({self.workers} workers)"
@@ -203,8 +207,11 @@ class Engine:
     def __enter__(self) -> Engine:
         return self
 
-    def __exit__(self, *exc: object) -> None:
-        self.close()
+    def __exit__(self, kind: type | None, *exc: object) -> None:
+        if kind is None:
+            self.close()
+        else:
+            self.abort()
 
 
 def _ignore_sigint() -> None:
@@ -277,6 +284,22 @@ class LocalEngine(Engine):
         if self._pool is not None:
             self._pool.shutdown(wait=True, cancel_futures=True)
             self._pool = None
+
+    def abort(self) -> None:
+        """Terminate the worker processes rather than wait for their chunks (a chunk of slow problems
+        can take a minute). ``ProcessPoolExecutor`` has no public way before Python 3.14
+        (``terminate_workers``), so this reaches for its ``_processes``."""
+        if self._pool is None:
+            return
+        stop = getattr(self._pool, "terminate_workers", None)
+        if stop is not None:
+            stop()
+        else:
+            for proc in list(getattr(self._pool, "_processes", {}).values()):
+                with contextlib.suppress(Exception):
+                    proc.terminate()
+        self._pool.shutdown(wait=True, cancel_futures=True)
+        self._pool = None
 
 
 def _import_distributed() -> Any:
