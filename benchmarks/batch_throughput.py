@@ -13,7 +13,10 @@ per second (problems / wall time, as ``parkplan batch`` prints it), the ratio to
 of Dask to local, the scheduling overhead per task as a fraction of the task's time (idle time
 between consecutive tasks of a worker over the time inside the tasks,
 :func:`parkplan.evaluation.engines.engine_stats`), and the peak RSS of the driver and of the
-largest worker after 1,000 problems and at the end. ``--json FILE`` writes the figures.
+largest worker after 1,000 problems and at the end. The CPU share (CPU time the tasks got over
+their wall time) says how much of a core each worker had: on a machine shared with other work it
+is below 1, and problems/s over the CPU share estimates the throughput with the cores to itself.
+``--json FILE`` writes the figures; ``--table FILE.json`` prints the table of such a file again.
 
 Run: ``python benchmarks/batch_throughput.py [--problems 10000] [--kind perpendicular] [--workers 2]``.
 """
@@ -58,14 +61,18 @@ def _mib(value: int | None) -> str:
 
 def table(rows: list[dict]) -> str:
     base = rows[0]["problems_per_s"]
-    lines = ["| run | engine | problems | successes | wall [s] | problems/s | x one process | chunk "
-             "| overhead | CPU share | driver RSS 1k / end [MiB] | worker RSS 1k / end [MiB] |",
-             "|" + "---|" * 12]
+    full = rows[0]["problems_per_s"] / rows[0]["cpu_share"]
+    lines = ["| run | engine | problems | successes | wall [s] | problems/s | x one process | CPU share "
+             "| problems/s / CPU share | x one process | chunk | overhead "
+             "| driver RSS 1k / end [MiB] | worker RSS 1k / end [MiB] |",
+             "|" + "---|" * 14]
     for r in rows:
+        per_core = r["problems_per_s"] / r["cpu_share"]
         lines.append(
             f"| {r['run']} | {r['engine']} | {r['problems']} | {r['successes']} | {r['wall_s']:.1f} "
-            f"| {r['problems_per_s']:.2f} | {r['problems_per_s'] / base:.2f} | {r['chunk_size']} "
-            f"| {100 * r['overhead']:.2f} % | {r['cpu_share']:.2f} "
+            f"| {r['problems_per_s']:.2f} | {r['problems_per_s'] / base:.2f} | {r['cpu_share']:.2f} "
+            f"| {per_core:.2f} | {per_core / full:.2f} | {r['chunk_size']} "
+            f"| {100 * r['overhead']:.2f} % "
             f"| {_mib(r['driver_rss_1k'])} / {_mib(r['driver_rss_end'])} "
             f"| {_mib(r['worker_rss_1k'])} / {_mib(r['worker_rss_end'])} |"
         )
@@ -81,8 +88,12 @@ def main() -> None:
     ap.add_argument("--single", type=int, default=None,
                     help="Problems of the one-process run (default: --problems).")
     ap.add_argument("--json", default=None, help="Write the figures here.")
+    ap.add_argument("--table", default=None, help="Print the table of a --json file and stop.")
     ap.add_argument("--only", default=None, choices=("one process", "local", "dask"), help=argparse.SUPPRESS)
     args = ap.parse_args()
+    if args.table:
+        print(table(json.loads(Path(args.table).read_text())["runs"]))
+        return
     if args.only:
         problems = resolve_inputs([f"generate:{args.kind}:{args.problems}:seed={args.seed}"])
         engines = {"one process": EngineSettings(workers=1), "local": EngineSettings(workers=args.workers),
