@@ -17,7 +17,9 @@ through :func:`open_engine`, so one code path serves both.
   reruns the tasks of a worker that dies elsewhere (Dask's ``allowed-failures``, 3 by default,
   before it gives the task up as ``KilledWorker``, which is then yielded like a local failure).
   Dask is imported only here and only when asked for; without it the engine is an
-  :class:`EngineError` that says how to install it.
+  :class:`EngineError` that says how to install it. The ``LocalCluster``'s workers run without
+  Dask's statistical profiler, whose history grows for an hour (start workers of your own with
+  ``DASK_DISTRIBUTED__WORKER__PROFILE__ENABLED=False`` for the same).
 
 The driver keeps at most a few chunks per worker in flight (:attr:`EngineSettings.window`), so
 its memory does not grow with the batch and an interruption loses little. Chunks are
@@ -319,8 +321,13 @@ class DaskEngine(Engine):
         self._cluster = None
         self.scheduler = scheduler
         if scheduler is None:
-            self._cluster = distributed.LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                                                     dashboard_address=None)  # fmt: skip
+            import dask
+
+            # Without the statistical profiler: its history (an hour of one-second cycles) made
+            # the workers' RSS grow by 140 MiB over a 10,000-problem batch (docs/BATCH.md).
+            with dask.config.set({"distributed.worker.profile.enabled": False}):
+                self._cluster = distributed.LocalCluster(n_workers=workers, threads_per_worker=1,
+                                                         processes=True, dashboard_address=None)  # fmt: skip
             self.client = distributed.Client(self._cluster)
         else:
             self.client = _connect(distributed, scheduler, timeout_s)
