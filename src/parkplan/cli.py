@@ -461,13 +461,21 @@ def scenario(name, out, vehicle) -> None:
               help="Folder for runs.jsonl, summary.json and summary.md.")
 @click.option("--no-viewers", is_flag=True, default=False,
               help="Leave out the viewer pages (index.html and viewers/, one plan per scenario and method).")
+@click.option("--closed-loop", is_flag=True, default=False,
+              help="Drive every scenario in closed loop instead (parkplan simulate): --trials seeds at each "
+                   "--noise level; aisle lots (aisle:KIND:N) are explored.")
+@click.option("--noise", "noise_levels", default="0,1", show_default=True,
+              help="Noise levels of --closed-loop, comma-separated.")
 @_engine_options
 def bench(scenarios, tpcap_dir, methods, trials, seed, stop, max_steps, time_limit, max_steer_deg, workers,
-          out, no_viewers, engine, scheduler, chunk_size) -> None:
+          out, no_viewers, closed_loop, noise_levels, engine, scheduler, chunk_size) -> None:
     """Run seeded trials of every method on every scenario and compare with the paper's Table 1."""
     from parkplan.evaluation.bench import METHODS, BenchSettings, run_bench
 
     ctx = click.get_current_context()
+    if closed_loop:
+        _closed_loop_bench(scenarios, trials, seed, noise_levels, workers, out)
+        return
     names = [m.strip() for m in methods.split(",") if m.strip()]
     bad = [m for m in names if m not in METHODS]
     if bad or not names:
@@ -524,6 +532,52 @@ def bench(scenarios, tpcap_dir, methods, trials, seed, stop, max_steps, time_lim
     if errors and len(errors) == n:
         click.echo(f"error: every trial raised an error, the first: {errors[0]['error']}", err=True)
         sys.exit(1)
+
+
+def _closed_loop_bench(scenarios: str, trials: int, seed: int, noise_levels: str, workers: int | None,
+                       out: str) -> None:  # fmt: skip
+    """``bench --closed-loop``: seeds x noise levels x lots (:mod:`parkplan.evaluation.closed_loop`)."""
+    from tqdm import tqdm
+
+    from parkplan.evaluation.closed_loop import Trial, markdown, run_trials, summarise
+    from parkplan.world.jsonio import dumps
+
+    try:
+        levels = [float(x) for x in noise_levels.split(",") if x.strip()]
+    except ValueError:
+        raise InputError(f"--noise: comma-separated numbers, got {noise_levels!r}") from None
+    if not levels or any(not (math.isfinite(x) and x >= 0) for x in levels):
+        raise InputError(f"--noise: numbers of at least 0, got {noise_levels!r}")
+    if trials < 1:
+        raise InputError(f"--trials: must be at least 1, got {trials}")
+    todo = []
+    for target in (t.strip() for t in scenarios.split(",") if t.strip()):
+        for label, sc, explore in _closed_loop_lots(target):
+            group = target if not explore else f"aisle {sc.slot}"
+            noises = levels if not explore else levels[-1:]
+            todo += [Trial(label, group, sc, x, seed + k, explore) for x in noises for k in range(trials)]
+    _make_out_dir("--out", out)
+    with tqdm(total=len(todo), desc="closed-loop runs", unit="run", disable=None) as bar:
+        records = run_trials(todo, workers or os.cpu_count() or 1, progress=lambda _: bar.update(1))
+    rows = summarise(records)
+    Path(out, "closed_loop.json").write_text(dumps({"records": records, "summary": rows}, indent=1) + "\n")
+    Path(out, "closed_loop.md").write_text(markdown(rows) + "\n")
+    click.echo(markdown(rows))
+    click.echo(f"wrote {Path(out, 'closed_loop.md')} and {Path(out, 'closed_loop.json')}")
+
+
+def _closed_loop_lots(target: str) -> list:
+    """(label, scenario, explore) of one --scenarios entry of bench --closed-loop."""
+    if target.startswith("aisle:"):
+        from parkplan.world.aisles import KINDS, aisle_lots
+
+        parts = target.split(":")
+        if len(parts) not in (3, 4) or parts[1] not in KINDS or not all(p.isdigit() for p in parts[2:]):
+            raise InputError(f"--scenarios: {target}: aisle lots are aisle:KIND:N[:SEED]")
+        lots = aisle_lots(parts[1], int(parts[2]), int(parts[3]) if len(parts) == 4 else 0)
+        return [(f"{target}#{i}", sc, True) for i, sc in enumerate(lots)]
+    chosen = _bench_scenarios([target], None)
+    return [(label, sc, False) for label, sc in chosen.items()]
 
 
 def _ratio_line(r: dict, cell: dict, base: dict) -> str:

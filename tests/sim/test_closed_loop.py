@@ -113,3 +113,20 @@ def test_a_pedestrian_crossing_makes_it_wait():
     _parked_and_checked(run, sc)
     assert run.waits_s > 0.5
     assert "wait" in run.phases
+
+
+def test_bench_closed_loop_writes_its_table(tmp_path):
+    from click.testing import CliRunner
+
+    from parkplan.cli import main
+
+    out = tmp_path / "cl"
+    args = ["bench", "--closed-loop", "--scenarios", "echelon,aisle:echelon:1", "--trials", "1", "--noise", "1",
+            "--workers", "1", "--out", str(out)]
+    result = CliRunner().invoke(main, args)
+    assert result.exit_code == 0, result.output
+    table = (out / "closed_loop.md").read_text()
+    assert "| echelon | 1 | no | 1 | 1 (100.0 %) |" in table
+    assert "| aisle echelon | 1 | yes | 1 |" in table
+    bad = CliRunner().invoke(main, ["bench", "--closed-loop", "--noise", "x", "--out", str(out)])
+    assert bad.exit_code == 2 and "--noise" in bad.output
