@@ -128,10 +128,19 @@ def _run(scenario: Scenario, opts: PlanOptions):
 
 
 def handle(body: bytes, max_time_limit_s: float = 10.0) -> tuple[int, dict]:
-    """One request, start to end: (HTTP status, JSON answer). For worker processes: everything
-    they send back is plain data."""
+    """One request, start to end: (HTTP status, JSON answer)."""
     try:
         scenario, opts = parse_request(body, max_time_limit_s)
         return 200, plan_request(scenario, opts)
     except RequestError as err:
         return 400, {"error": str(err)}
+
+
+def handle_text(body: bytes, max_time_limit_s: float = 10.0) -> tuple[int, str]:
+    """:func:`handle` with the answer as strict JSON text: what a worker process sends back (a
+    string crosses processes far faster than a plan's nested lists, and the server's event loop
+    does not spend its time writing JSON)."""
+    from parkplan.world.jsonio import dumps
+
+    status, answer = handle(body, max_time_limit_s)
+    return status, dumps(answer)

@@ -23,7 +23,7 @@ from contextlib import asynccontextmanager
 from dataclasses import dataclass
 
 from parkplan.checks import in_range, integer, setting, validate
-from parkplan.web.api import handle
+from parkplan.web.api import handle_text
 from parkplan.world.scenario import Scenario
 
 
@@ -86,11 +86,12 @@ class _Planners:
         if self.pool is not None:
             self.pool.shutdown(wait=False, cancel_futures=True)
 
-    async def run(self, body: bytes, s: ServeSettings) -> tuple[int, dict]:
+    async def run(self, body: bytes, s: ServeSettings) -> tuple[int, str | dict]:
+        """(status, the answer's JSON text, or an error object)."""
         loop = asyncio.get_running_loop()
         pool = self.pool
         try:
-            future = loop.run_in_executor(pool, handle, body, s.max_time_limit_s)
+            future = loop.run_in_executor(pool, handle_text, body, s.max_time_limit_s)
             return await asyncio.wait_for(future, s.request_timeout_s)
         except asyncio.TimeoutError:
             return 504, {"error": f"plan: no answer within {s.request_timeout_s:g} s"}
@@ -114,8 +115,9 @@ def create_app(scenario: Scenario, settings: ServeSettings | None = None):
     s = settings or ServeSettings()
     planners = _Planners(s.workers)
 
-    def answer(status: int, body: dict) -> Response:
-        return Response(dumps(body), status_code=status, media_type="application/json")
+    def answer(status: int, body: dict | str) -> Response:
+        text = body if isinstance(body, str) else dumps(body)
+        return Response(text, status_code=status, media_type="application/json")
 
     async def page(request: Request) -> Response:
         return HTMLResponse(planner_html(scenario.to_dict(), list(BUILTIN_LOTS)))
