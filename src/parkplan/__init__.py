@@ -28,6 +28,7 @@ speed and steering rate along any planner's path), :mod:`parkplan.baselines` (Hy
 
 from importlib.metadata import PackageNotFoundError, version
 
+from parkplan import _cache  # noqa: F401  first: before numba, a read-only install caches per user
 from parkplan.baselines.hybrid_astar import HybridAStarSettings, plan_hybrid_astar
 from parkplan.geometry.vehicle import TPCAP_VEHICLE, Vehicle
 from parkplan.planning.cost import CostSettings, path_cost

@@ -98,7 +98,10 @@ class _Group(_OneLineErrors, click.Group):
 
 
 def _check_out_file(option: str, path: str) -> None:
-    """Fail before any work if ``path`` cannot be written: no such folder, a folder, no permission."""
+    """Fail before any work if ``path`` cannot be written: empty, no such folder, a folder, no
+    permission."""
+    if not path.strip():
+        raise InputError(f"{option}: empty file name")
     p = Path(path)
     folder = p.parent
     if p.is_dir():
@@ -111,7 +114,12 @@ def _check_out_file(option: str, path: str) -> None:
 
 def _plot_file(path: str, option: str = "--plot") -> str:
     """The picture ``option`` writes (``.png`` added without an extension), checked up front."""
+    if not path.strip():
+        raise InputError(f"{option}: empty file name")
+    name = Path(path).name
     ext = Path(path).suffix.lower().lstrip(".")
+    if not ext and name.startswith(".") and name[1:].lower() in PLOT_FORMATS:  # ".png": no name before it
+        raise InputError(f"{option}: {path}: no file name before the extension (for example plan{name})")
     if not ext:
         path += ".png"
     elif ext not in PLOT_FORMATS:
@@ -129,6 +137,34 @@ def _make_out_dir(option: str, path: str) -> None:
         raise InputError(f"{option}: cannot create folder {path} ({err.strerror})") from None
     if not os.access(path, os.W_OK | os.X_OK):
         raise InputError(f"{option}: folder {path} cannot be written (permission denied)")
+
+
+#: The settings' fields that ``plan``'s options set, by option.
+_OPTION_OF = {"safety_margin": "--safety-margin", "soft_margin": "--soft-margin",
+              "time_limit_s": "--time-limit", "max_steps": "--max-steps"}  # fmt: skip
+
+
+def _as_option(message: str) -> str:
+    """A settings error ``field: problem`` as ``--option: problem`` where an option set the field."""
+    name, sep, problem = message.partition(":")
+    return f"{_OPTION_OF[name]}:{problem}" if sep and name in _OPTION_OF else message
+
+
+class _Writing:
+    """``with _Writing(option, path):`` an output that fails while written (a full disk, a special
+    file such as /dev/full) ends with one line naming the option, exit status 2, not a traceback."""
+
+    def __init__(self, option: str, path: str) -> None:
+        self.option, self.path = option, path
+
+    def __enter__(self) -> None:
+        return None
+
+    def __exit__(self, kind, err, tb) -> bool:
+        if isinstance(err, OSError):
+            why = err.strerror or str(err)
+            raise InputError(f"{self.option}: cannot write {self.path} ({why})") from None
+        return False
 
 
 def load_target(target: str, fmt: str | None = None, vehicle: str | None = None,
@@ -217,17 +253,17 @@ def plan(target, method, stop, seed, max_steps, time_limit, fmt, vehicle, max_st
         asked = (("--tpcap-csv", tpcap_csv), ("--profile", profile), ("--comfort", comfort))
         used = next(name for name, value in asked if value)
         raise InputError(f"{used}: needs the trajectory stage, which --no-trajectory leaves out")
-    if tpcap_csv:
+    if tpcap_csv is not None:
         _check_out_file("--tpcap-csv", tpcap_csv)
-    if profile:
+    if profile is not None:
         profile = _plot_file(profile, "--profile")
-    if out:
+    if out is not None:
         _check_out_file("--out", out)
         if Path(out).resolve() == Path(target).resolve():
             raise InputError(f"--out: {out} is the scenario being planned; write the plan to another file")
-    if plot:
+    if plot is not None:
         plot = _plot_file(plot)
-    if animate_out:
+    if animate_out is not None:
         _animation_file(animate_out)
     scenario = load_target(target, fmt, vehicle, max_steer_deg=max_steer_deg, **limits)
     if slot is not None:  # the same path as a file's ``slot``: the kind is not classified
@@ -250,6 +286,9 @@ def plan(target, method, stop, seed, max_steps, time_limit, fmt, vehicle, max_st
         kw["trajectory"] = TrajectorySettings(enabled=not no_trajectory, profile=kind)
     try:
         settings = PlannerSettings(**kw)
+    except ValueError as err:  # a field of the settings an option gave: name the option
+        raise InputError(_as_option(str(err))) from None
+    try:
         load_s = warm_up()  # the kernels' one-time load stays out of the plan's reported time
         result = run_plan(scenario, settings, seed=seed)
     except (ScenarioError, ValueError) as err:
@@ -271,27 +310,32 @@ def plan(target, method, stop, seed, max_steps, time_limit, fmt, vehicle, max_st
 
         document = plan_document(scenario, result, verdict)
     if out:
-        write_plan(out, document)
+        with _Writing("--out", out):
+            write_plan(out, document)
         click.echo(f"plan written to {out}")
     if tpcap_csv and result.trajectory is not None:
         from parkplan.world.trajectory import write_tpcap_csv
 
-        written = write_tpcap_csv(result.trajectory, tpcap_csv)
+        with _Writing("--tpcap-csv", tpcap_csv):
+            written = write_tpcap_csv(result.trajectory, tpcap_csv)
         click.echo(f"trajectory written to {written[0]} and {written[1]}")
     if profile and result.trajectory is not None:
         from parkplan.viz.profile import plot_profile
 
-        plot_profile(result.trajectory, profile, title=scenario.name)
+        with _Writing("--profile", profile):
+            plot_profile(result.trajectory, profile, title=scenario.name)
         click.echo(f"profile written to {profile}")
     if plot:
         from parkplan.viz.plotting import plot_plan
 
-        plot_plan(scenario, result, plot)
+        with _Writing("--plot", plot):
+            plot_plan(scenario, result, plot)
         click.echo(f"picture written to {plot}")
     if animate_out and result.path is not None:
         from parkplan.world.planfile import plan_from_dict
 
-        _render_animation(plan_from_dict(document), animate_out)
+        with _Writing("--animate", animate_out):
+            _render_animation(plan_from_dict(document), animate_out)
     refused = (check is not None and not check.ok) or (traj_check is not None and not traj_check.ok)
     if not result.success or refused:
         sys.exit(1)
@@ -387,7 +431,8 @@ def scenario(name, out, vehicle) -> None:
     """Write a built-in scenario (or convert a TPCAP CSV) to a scenario JSON file."""
     _check_out_file("--out", out)
     sc = load_target(name, None, vehicle)
-    sc.save(out)
+    with _Writing("--out", out):
+        sc.save(out)
     click.echo(f"scenario {sc.name} written to {out} ({len(sc.obstacles)} obstacles)")
 
 
@@ -560,6 +605,8 @@ def figures(out, seed, no_svg, comparison) -> None:
 
 def _animation_file(path: str) -> None:
     """An animation file's type and folder, checked before any work."""
+    if not path.strip():
+        raise InputError("--animate: empty file name")
     if Path(path).suffix.lower() not in (".gif", ".mp4"):
         raise InputError(f"--animate: {path}: the animation file must end in .gif or .mp4")
     _check_out_file("--animate", path)
@@ -618,8 +665,9 @@ def animate(plan_file, out, speedup, fps, dpi, target_tree, rrt_tree) -> None:
     plan_doc = _read_plan(plan_file)
     if plan_doc.path is None:
         raise InputError(f"{plan_file}: the plan has no path to animate (status {plan_doc.status})")
-    _render_animation(plan_doc, out, speedup=speedup, fps=fps, dpi=dpi, target_tree=target_tree,
-                      search_tree=rrt_tree)
+    with _Writing("--out", out):
+        _render_animation(plan_doc, out, speedup=speedup, fps=fps, dpi=dpi, target_tree=target_tree,
+                          search_tree=rrt_tree)
 
 
 @main.command()
@@ -637,7 +685,8 @@ def view(plan_file, out, title) -> None:
         raise InputError(f"--out: {out}: the page must end in .html")
     _check_out_file("--out", out)
     _read_plan(plan_file)  # validated; the page embeds the document as written
-    size = write_viewer(out, json.loads(Path(plan_file).read_text()), title)
+    with _Writing("--out", out):
+        size = write_viewer(out, json.loads(Path(plan_file).read_text(encoding="utf-8-sig")), title)
     click.echo(f"viewer written to {out} ({size / 1e3:.0f} kB)")
 
 

@@ -61,6 +61,7 @@ _LIMIT_TOL = 1e-9  # step length [m] and steering limit [rad]
 _CONTROL_TOL = 1e-6  # reported steering against the geometry [rad]
 _ZERO_CHORD = 1e-9  # a step shorter than this [m] is a stop, not an arc
 _ULPS = 32  # rounding allowance, in units of the spacing of doubles at the path's coordinates
+_COARSEST = 1e-3  # largest rounding allowance [m] a verdict may rest on (about 2e11 m from the origin)
 
 
 @dataclass(frozen=True)
@@ -78,8 +79,18 @@ class _Tol:
     control: float
 
 
+def _unresolved(tol: _Tol) -> list[str]:
+    """A violation when the coordinates are so far out that rounding alone (:data:`_COARSEST`) could
+    hide a wrong step: at 1e15 m doubles are 0.125 m apart, more than a step's error."""
+    pos = tol.pose - _POSE_TOL
+    if pos <= _COARSEST:
+        return []
+    return [f"coordinates too far from the origin to resolve: rounding there allows {pos:.3g} m "
+            f"(at most {_COARSEST:g} m)"]
+
+
 def _tolerances(poses: np.ndarray, step: float) -> _Tol:
-    ulp = float(np.spacing(max(1.0, float(np.max(np.abs(poses[:, :2]))))))
+    ulp = float(np.spacing(max(1.0, float(np.max(np.abs(poses[:, :2]), initial=0.0)))))
     pos = _ULPS * ulp
     ang = _ULPS * ulp / step
     return _Tol(_POSE_TOL + pos, _POSE_TOL + ang, _LIMIT_TOL + pos, _LIMIT_TOL + ang, _CONTROL_TOL + ang)
@@ -422,6 +433,7 @@ def verify_path(
         return _fail([why])
     tol = _tolerances(arr, scenario.vehicle.step)
     violations, e_xy, e_yaw = _check_ends(scenario, arr, goal_tolerance_xy, goal_tolerance_yaw, tol)
+    violations = _unresolved(tol) + violations
     steps = _step_geometry(arr, tol)
     step_issues, steer = _check_steps(steps, scenario.vehicle, tol)
     violations += step_issues
@@ -659,6 +671,7 @@ def verify_trajectory(
     poses = np.column_stack((c["x"], c["y"], c["yaw"]))
     tol = _tolerances(poses, v.step)
     violations, e_xy, e_yaw = _check_ends(scenario, poses, goal_tolerance_xy, goal_tolerance_yaw, tol)
+    violations = _unresolved(tol) + violations
     violations += _traj_timing(c, dt_max) + _traj_limits(c, v)
     duration = float(c["t"][-1] - c["t"][0])
     clearance, pose_err, yaw_err = math.inf, 0.0, 0.0

@@ -201,7 +201,8 @@ def test_cli_bench_writes_the_files(tmp_path):
     args = ["bench", "--scenarios", "echelon", "--methods", "model", "--trials", "2", "--workers", "1"]
     result = CliRunner().invoke(main, [*args, "--out", str(out)])
     assert result.exit_code == 0, result.output
-    assert {p.name for p in out.iterdir()} == {"runs.jsonl", "summary.json", "summary.md", "index.html", "viewers"}
+    written = {p.name for p in out.iterdir()}
+    assert written == {"runs.jsonl", "summary.json", "summary.md", "index.html", "viewers"}
     assert [p.name for p in (out / "viewers").iterdir()] == ["echelon-model.html"]
     assert "2 trials" in result.stdout
     summary = json.loads((out / "summary.json").read_text())

@@ -76,7 +76,7 @@ def test_steering_grid_is_symmetric_with_zero_and_limits(resolution_deg: float) 
     assert np.all(np.diff(steer) > 0) and np.all(np.diff(steer) <= res + 1e-12)
 
 
-@pytest.mark.parametrize("resolution", [0.0, -0.1, 1.0])
+@pytest.mark.parametrize("resolution", [0.0, -0.1, float("nan")])
 def test_steering_grid_rejects_bad_resolution(resolution: float) -> None:
     with pytest.raises(ValueError, match="steer_resolution"):
         steering_grid(VEHICLE, resolution)

@@ -52,12 +52,14 @@ def motions(vehicle: Vehicle, resolution: float) -> Motions:
 
 
 def steering_grid(vehicle: Vehicle, resolution: float) -> np.ndarray:
-    """Curvatures of the candidate steering angles, from -max to +max, ``resolution`` [rad] apart.
+    """Curvatures of the candidate steering angles, from -max to +max, at most ``resolution`` [rad]
+    apart (evenly spaced).
 
-    The grid always contains 0 and both limits.
+    The grid always contains 0 and both limits, so a steering limit below the resolution (a car
+    with ``max_steer_deg=0.5`` and the 1 deg default) gives the grid -max, 0, +max.
     """
-    if not 0 < resolution <= vehicle.max_steer:
-        raise ValueError(f"steer_resolution: must lie in (0, max_steer], got {resolution!r}")
+    if not resolution > 0:
+        raise ValueError(f"steer_resolution: must be positive, got {resolution!r}")
     half = int(np.ceil(vehicle.max_steer / resolution - 1e-9))
     angles = np.linspace(-vehicle.max_steer, vehicle.max_steer, 2 * half + 1)
     return np.tan(angles) / vehicle.wheelbase

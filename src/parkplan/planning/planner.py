@@ -163,8 +163,9 @@ class PlannerSettings:
     goal_tolerance_yaw: float = setting(math.radians(2.0), positive)
     steer_resolution: float = setting(math.radians(1.0), positive)
     collision_resolution: float = setting(0.05, positive)
-    safety_margin: float = setting(0.0, non_negative)
-    soft_margin: float = setting(0.2, non_negative)
+    # a margin beyond 10 m leaves no lot to plan in (1e20 ran the tree builder for minutes)
+    safety_margin: float = setting(0.0, in_range(0.0, 10.0))
+    soft_margin: float = setting(0.2, in_range(0.0, 10.0))
     sample_tries: int = setting(8, integer(1))
     nearest_alternates: int | None = setting(None, optional(integer(0)))
     # 0.1 m motions: 1000 is 100 m of tracking

@@ -197,7 +197,9 @@ def read_plan(source: str | FilePath) -> PlanFile:
     if not p.is_file():
         raise PlanFileError(f"{source}: no such plan file")
     try:
-        data = json.loads(p.read_text())
+        data = json.loads(p.read_text(encoding="utf-8-sig"))  # a byte-order mark is allowed, as in CSVs
+    except OSError as err:
+        raise PlanFileError(f"{source}: cannot be read ({err.strerror or err})") from None
     except (UnicodeDecodeError, json.JSONDecodeError) as err:
         raise PlanFileError(f"{source}: not JSON ({err})") from None
     except RecursionError:

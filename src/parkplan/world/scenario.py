@@ -31,6 +31,18 @@ from parkplan.world.jsonio import dumps
 
 SLOT_KINDS = ("perpendicular", "parallel", "echelon", "open")
 
+#: Scale limits (README, "Scale limits"; measured by ``benchmarks/scale.py``). A scenario beyond
+#: them is refused with a :class:`ScenarioError` naming the field, instead of running out of
+#: memory or time, or losing the precision the verifier needs.
+#: Largest |coordinate| [m]: float64 resolves 1.5e-5 m there, so the verifier's rounding allowance
+#: stays under 0.5 mm (at 1e15 m it would be 4 m and hide wrong steps).
+MAX_COORDINATE = 1e11
+#: Farthest any start, vertex or bounds side may lie from the goal, along x or along y [m].
+MAX_EXTENT = 10_000.0
+#: Most obstacles, and most vertices over all obstacles.
+MAX_OBSTACLES = 10_000
+MAX_VERTICES = 100_000
+
 
 class ScenarioError(ValueError):
     """A scenario is malformed; the message names the field and the problem."""
@@ -75,11 +87,13 @@ class Scenario:
     def __post_init__(self) -> None:
         object.__setattr__(self, "start", _pose_array(self.start, "start"))
         object.__setattr__(self, "goal", _pose_array(self.goal, "goal"))
+        _check_counts(self.obstacles)
         object.__setattr__(self, "obstacles", _polygons(self.obstacles))
         if self.slot is not None and self.slot not in SLOT_KINDS:
             raise ScenarioError(f"slot: must be one of {', '.join(SLOT_KINDS)}, got {self.slot!r}")
         if self.bounds is not None:
             object.__setattr__(self, "bounds", _bounds(self.bounds))
+        _check_extent(self)
 
     def _rigid_image(self, obstacles: tuple[np.ndarray, ...], **changes: Any) -> Scenario:
         """A copy with ``changes`` (checked as usual) and ``obstacles`` taken as given, unchecked.
@@ -127,6 +141,65 @@ class Scenario:
         Path(path).write_text(dumps(self.to_dict(), indent=1) + "\n")
 
 
+def _check_counts(obstacles: Any) -> None:
+    """At most :data:`MAX_OBSTACLES` obstacles of :data:`MAX_VERTICES` vertices in all."""
+    try:
+        n = len(obstacles)
+    except TypeError:
+        raise ScenarioError("obstacles: must be a list of polygons") from None
+    if n > MAX_OBSTACLES:
+        raise ScenarioError(f"obstacles: {n} obstacles, more than parkplan accepts ({MAX_OBSTACLES}; "
+                            "README: scale limits)")
+    total = 0
+    for i, p in enumerate(obstacles):
+        total += len(p) if hasattr(p, "__len__") else 0
+        if total > MAX_VERTICES:
+            raise ScenarioError(f"obstacles[{i}].polygon: brings the vertices to more than parkplan "
+                                f"accepts ({MAX_VERTICES} over all obstacles; README: scale limits)")
+
+
+def _coordinate(value: float, where: str) -> float:
+    """A coordinate within :data:`MAX_COORDINATE` of the origin."""
+    if abs(value) > MAX_COORDINATE:
+        raise ScenarioError(f"{where}: {value:g} m is farther out than parkplan accepts "
+                            f"(|coordinate| <= {MAX_COORDINATE:g} m; README: scale limits)")
+    return value
+
+
+def _far_vertex(arr: np.ndarray, where: str) -> None:
+    """Refuse the first vertex of ``arr`` beyond :data:`MAX_COORDINATE` (before shapely sees it)."""
+    far = np.abs(arr) > MAX_COORDINATE
+    if far.any():
+        i, j = np.argwhere(far)[0]
+        _coordinate(float(arr[i, j]), f"{where}[{i}][{j}]")
+
+
+def _check_extent(sc: Scenario) -> None:
+    """Every start, vertex and bounds side within :data:`MAX_EXTENT` of the goal along x and y."""
+    gx, gy = float(sc.goal[0]), float(sc.goal[1])
+
+    def refuse(where: str, dist: float) -> None:
+        raise ScenarioError(f"{where}: lies {dist:.4g} m from the goal; parkplan plans within "
+                            f"{MAX_EXTENT:g} m of it (README: scale limits)")
+
+    d = max(abs(sc.start[0] - gx), abs(sc.start[1] - gy))
+    if d > MAX_EXTENT:
+        refuse("start", d)
+    if sc.bounds is not None:
+        for name, value, c in zip(("xmin", "xmax", "ymin", "ymax"), sc.bounds, (gx, gx, gy, gy), strict=True):
+            if abs(value - c) > MAX_EXTENT:
+                refuse(f"bounds.{name}", abs(value - c))
+    if sc.obstacles:
+        allv = np.concatenate(sc.obstacles)
+        dist = np.maximum(np.abs(allv[:, 0] - gx), np.abs(allv[:, 1] - gy))
+        if dist.max() > MAX_EXTENT:
+            k = int(np.argmax(dist > MAX_EXTENT))
+            ends = np.cumsum([len(p) for p in sc.obstacles])
+            i = int(np.searchsorted(ends, k, side="right"))
+            j = k - (int(ends[i - 1]) if i else 0)
+            refuse(f"obstacles[{i}].polygon[{j}]", float(dist[k]))
+
+
 def _number(value: Any, where: str) -> float:
     if isinstance(value, np.generic):
         value = value.item()
@@ -161,6 +234,9 @@ def _pose_array(value: Any, where: str) -> np.ndarray:
         vals = [_number(value[k], f"{where}.{k}") for k in ("x", "y", "yaw")]
     else:
         vals = _numbers(value, 3, where, "an object {x, y, yaw} or a list [x, y, yaw]")
+    dict_form = isinstance(value, dict)
+    for k in (0, 1):
+        _coordinate(vals[k], f"{where}.{'xy'[k]}" if dict_form else f"{where}[{k}]")
     vals[2] = wrap(vals[2])
     return np.array(vals)
 
@@ -183,6 +259,7 @@ def _polygon(value: Any, where: str) -> np.ndarray:
             raise ScenarioError(f"{where}: must be a list of [x, y] pairs")
         arr = np.array([_numbers(p, 2, f"{where}[{i}]", "an [x, y] pair") for i, p in enumerate(value)],
                        dtype=float).reshape(-1, 2)
+    _far_vertex(arr, where)
     # Repeated consecutive vertices (and a closing copy of the first) carry no shape.
     keep = np.any(arr != np.roll(arr, 1, axis=0), axis=1)
     arr = arr[keep] if keep.any() else arr[:1]
@@ -213,7 +290,7 @@ def _polygons(values: Any) -> tuple[np.ndarray, ...]:
     if not keep.all():
         sizes = np.add.reduceat(keep, first).tolist()
         arr = arr[keep]
-    if not np.isfinite(arr).all() or min(sizes) < 3:
+    if not np.isfinite(arr).all() or min(sizes) < 3 or np.abs(arr).max() > MAX_COORDINATE:
         return _one_by_one(values)
     rings = shapely.linearrings(arr, indices=np.repeat(np.arange(len(sizes)), sizes))
     if not shapely.is_simple(rings).all() or not (shapely.area(shapely.polygons(rings)) > 0).all():
@@ -243,6 +320,8 @@ def _bounds(value: Any) -> tuple[float, float, float, float]:
         vals = tuple(_number(value[k], f"bounds.{k}") for k in ("xmin", "xmax", "ymin", "ymax"))
     else:
         vals = tuple(_numbers(value, 4, "bounds", "an object {xmin, xmax, ymin, ymax} or a list of four"))
+    for name, v in zip(("xmin", "xmax", "ymin", "ymax"), vals, strict=True):
+        _coordinate(v, f"bounds.{name}")
     if not (vals[0] < vals[1] and vals[2] < vals[3]):
         raise ScenarioError(f"bounds: need xmin < xmax and ymin < ymax, got {vals}")
     return vals  # type: ignore[return-value]
@@ -277,6 +356,8 @@ def scenario_from_dict(data: Any, name: str = "scenario") -> Scenario:
     obstacles = data["obstacles"]
     if not isinstance(obstacles, list):
         raise ScenarioError("obstacles: must be a list")
+    if len(obstacles) > MAX_OBSTACLES:
+        _check_counts(obstacles)
     polys = []
     for i, ob in enumerate(obstacles):
         if not isinstance(ob, dict) or "polygon" not in ob:
@@ -341,7 +422,7 @@ def load_scenario(path: str | Path) -> Scenario:
     """Read a scenario JSON file; raise :class:`ScenarioError` on any problem."""
     path = Path(path)
     try:
-        text = path.read_text(encoding="utf-8")
+        text = path.read_text(encoding="utf-8-sig")  # a byte-order mark is allowed, as in TPCAP CSVs
     except OSError as err:
         raise ScenarioError(f"{path}: cannot be read ({err.strerror})") from None
     except UnicodeDecodeError:
@@ -350,4 +431,6 @@ def load_scenario(path: str | Path) -> Scenario:
         data = json.loads(text)
     except json.JSONDecodeError as err:
         raise ScenarioError(f"{path}: not valid JSON (line {err.lineno}: {err.msg})") from None
+    except RecursionError:
+        raise ScenarioError(f"{path}: nested too deeply to be a scenario file") from None
     return scenario_from_dict(data, name=path.stem)

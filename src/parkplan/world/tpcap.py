@@ -44,6 +44,9 @@ CASES = tuple(f"Case{i}" for i in range(1, 21))
 HEADER = 7
 
 _CASE_FILE = re.compile(r"case(\d+)\.csv", re.IGNORECASE)
+#: A number as the cases write them: ASCII digits, an optional sign, point and exponent. Python's
+#: ``float`` alone would also take ``1_000``, non-ASCII digits ("\u0661") and "nan" or "inf".
+_NUMBER = re.compile(r"[+-]?(?:[0-9]+\.?[0-9]*|\.[0-9]+)(?:[eE][+-]?[0-9]+)?", re.ASCII)
 
 
 class TpcapError(ScenarioError):
@@ -112,12 +115,13 @@ def _items(text: str, fname: str) -> list[str]:
 def _numbers(items: list[str], fname: str) -> np.ndarray:
     values = np.empty(len(items))
     for k, item in enumerate(items):
-        try:
-            values[k] = float(item)
-        except ValueError:
-            raise TpcapError(f"{fname}: item {k} is not a number: {item!r}") from None
-        if not math.isfinite(values[k]):
+        if item.lower().lstrip("+-") in ("nan", "inf", "infinity"):
             raise TpcapError(f"{fname}: item {k} is not finite: {item!r}")
+        if not _NUMBER.fullmatch(item):
+            raise TpcapError(f"{fname}: item {k} is not a number: {item[:40]!r}")
+        values[k] = float(item)
+        if not math.isfinite(values[k]):
+            raise TpcapError(f"{fname}: item {k} is not finite: {item[:40]!r}")
     return values
 
 
