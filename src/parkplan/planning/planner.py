@@ -13,8 +13,13 @@ target-tree part. Two stopping rules:
   the path of every batch's connection (smoothing and shortcut included) and return the cheapest by
   :mod:`parkplan.planning.cost`; the search fails only if it never connected.
 
-Every run is bounded by ``max_steps`` and ``time_limit_s`` (checked between batches) and reports
-why it stopped. Randomness comes only from the ``seed`` (an int or a ``numpy.random.Generator``):
+Every run is bounded by ``max_steps`` and ``time_limit_s`` and reports why it stopped. The time
+limit is one deadline over the whole plan (:mod:`parkplan.budget`): :func:`plan` counts the target
+tree and its fall-back searches in it, the RRT kernel reads the clock every 64 steps, and a
+connection found with the deadline passed keeps its path unsmoothed (no smoothing, repair or
+shortcut starts after the deadline; the trajectory stage always runs). A start from which no
+single motion is free (boxed in) is ``invalid_start`` at once, a goal from which none is
+``invalid_goal``. Randomness comes only from the ``seed`` (an int or a ``numpy.random.Generator``):
 the same seed gives the same path.
 
 Any parking problem. The planner works in the goal's own frame (goal at the origin, yaw 0; see
@@ -61,6 +66,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 from numba import njit
 
+from parkplan import budget
 from parkplan.checks import (
     flag,
     fraction,
@@ -75,7 +81,7 @@ from parkplan.checks import (
     setting,
     validate,
 )
-from parkplan.geometry.collision import CollisionChecker
+from parkplan.geometry.collision import CollisionChecker, arcs_free
 from parkplan.geometry.poses import compose, mover
 from parkplan.geometry.pursuit import motions, within
 from parkplan.geometry.replay import replay
@@ -116,7 +122,9 @@ class PlannerSettings:
     batch_steps, max_steps : int
         Steps per batch, and the step budget.
     time_limit_s : float
-        Time budget of the search [s], checked between batches.
+        Time budget of a plan [s]: of :func:`plan`, preparation included; of
+        :meth:`ParkingPlanner.plan`, the search and what follows (the constructor's preparation has a
+        budget of its own, the same number).
     target_bias : float
         Probability that a step's sample is the next target-tree node (Algorithm 3; 0.5).
     goal_tolerance_xy, goal_tolerance_yaw : float
@@ -307,11 +315,13 @@ class ParkingPlanner:
         scenario: Scenario,
         settings: PlannerSettings | None = None,
         checker: CollisionChecker | None = None,
+        _deadline: float | None = None,
     ) -> None:
         s = self.settings = settings or PlannerSettings()
         check_trajectory_limits(scenario.vehicle, s.trajectory)
         self.stats = PlannerStats(method=s.method, stop=s.stop)  # what every plan of it starts from
-        with self.stats.timed("prepare_time_s"):
+        deadline = budget.deadline_in(s.time_limit_s) if _deadline is None else _deadline
+        with self.stats.timed("prepare_time_s"), budget.until(deadline):
             self._prepare(scenario, checker)
 
     def _prepare(self, scenario: Scenario, checker: CollisionChecker | None) -> None:
@@ -335,9 +345,32 @@ class ParkingPlanner:
             self.invalid = (Status.INVALID_START, "the start pose is in collision or outside the bounds")
         elif not (all(self.checker.pose_free(parked)) and self._inside(parked)):
             self.invalid = (Status.INVALID_GOAL, "the goal pose is in collision or outside the bounds")
+        elif not self._parked_at_start() and not self._can_move(local.start[None]):
+            self.invalid = (Status.INVALID_START, "the start is boxed in: no motion from it is free")
+        elif not self._parked_at_start() and not self._can_move(parked):
+            self.invalid = (Status.INVALID_GOAL, "the goal is walled in: no motion from it is free")
         else:
             with self.stats.timed("tree_time_s"):
-                self._prepare_tree(parked)
+                try:
+                    self._prepare_tree(parked)
+                except budget.OutOfTimeError as err:
+                    self.target = point_tree(self.local.goal)
+                    self.target_world = _tree_to_frame(self.target, self.frame)
+                    reason = f"time limit {s.time_limit_s:g} s reached in {err.stage}"
+                    self.invalid = (Status.TIME_BUDGET_EXHAUSTED, reason)
+
+    def _can_move(self, poses: np.ndarray) -> bool:
+        """Is one motion (either gear, any of 9 steering angles) collision-free from each pose? A
+        cheap early test: where none is, no planner of motions this long can leave the pose."""
+        v = self.local.vehicle
+        kappa = np.tan(np.linspace(-v.max_steer, v.max_steer, 9)) / v.wheelbase
+        k = np.tile(kappa, 2)
+        step = np.repeat([v.step, -v.step], len(kappa))
+        for p in poses:
+            at = np.ascontiguousarray(np.tile(p, (len(k), 1)), dtype=float)
+            if not arcs_free(self.checker.model, at, k, step).any():
+                return False
+        return True
 
     def _inside(self, poses: np.ndarray) -> bool:
         """Are the bodies at ``poses`` (goal frame) inside a bounds box (walls do not say so)?"""
@@ -371,7 +404,7 @@ class ParkingPlanner:
         return self._plan(seed, time.perf_counter())
 
     def _plan(self, seed: int | np.random.Generator | None, started: float) -> PlanResult:
-        """:meth:`plan`, its total time counted from ``started``."""
+        """:meth:`plan`, its total time (and time budget) counted from ``started``."""
         result = self.to_world(self._plan_local(seed, started))
         result.stats.finish()  # the mapping back is part of the plan
         return result
@@ -387,6 +420,10 @@ class ParkingPlanner:
         return result
 
     def _plan_local(self, seed: int | np.random.Generator | None, started: float) -> PlanResult:
+        with budget.until(started + self.settings.time_limit_s):
+            return self._plan_in_time(seed, started)
+
+    def _plan_in_time(self, seed: int | np.random.Generator | None, started: float) -> PlanResult:
         rng = _rng(seed)  # checked first, whatever the outcome
         stats = replace(self.stats, started=started, rrt_steps=0, tree_nodes=1)
         bad_pose = self.invalid is not None and self.invalid[0] in (Status.INVALID_START, Status.INVALID_GOAL)
@@ -418,7 +455,7 @@ class ParkingPlanner:
         best: list = []  # [cost, path, unsmoothed, the connection's own figures]
         spent = {"building": 0.0, "repair_time_s": 0.0, "shortcut_time_s": 0.0}  # over every connection
 
-        deadline = time.perf_counter() + self.settings.time_limit_s
+        deadline = budget.current()
 
         def build(tree: RRTArrays, found: Found, expansion: tuple | None) -> None:
             t0 = time.perf_counter()
@@ -463,7 +500,7 @@ class ParkingPlanner:
         else:
             rrt_part, line, at = self._rrt_part(tree, found, stats)
             path, unsmoothed = self._smoothed(rrt_part, line, at, stats)
-        if s.method == "model" and s.shortcut.enabled:
+        if s.method == "model" and s.shortcut.enabled and not budget.passed():
             with stats.timed("shortcut_time_s"):
                 path = self._shortcut(path, stats)
         return path, unsmoothed
@@ -495,6 +532,7 @@ class ParkingPlanner:
         return GrowthParams(
             float(s.goal_tolerance_xy), float(s.goal_tolerance_yaw), float(s.target_bias), s.stop == "early",
             int(alternates), n_track, int(s.track_lead), basin_xy, float(s.track_basin_yaw or 0.0),
+            float(budget.current()),
         )  # fmt: skip
 
     def _grow(self, rng: np.random.Generator, stats: PlannerStats,
@@ -508,7 +546,6 @@ class ParkingPlanner:
         found = no_connection(params.track_motions)
         miss = "goal not reached" if s.method == "rrt" else "no connection"
         ptr, steps = 0, 0
-        t0 = time.perf_counter()
         while True:
             n = min(s.batch_steps, s.max_steps - steps)
             tree.reserve(n)
@@ -532,13 +569,13 @@ class ParkingPlanner:
             if steps >= s.max_steps:
                 status, reason = Status.STEP_BUDGET_EXHAUSTED, f"{miss} within {s.max_steps} steps"
                 break
-            if time.perf_counter() - t0 > s.time_limit_s:
+            if budget.passed():  # the kernel stopped at the deadline (or the batch ended past it)
                 status, reason = Status.TIME_BUDGET_EXHAUSTED, f"{miss} within {s.time_limit_s:g} s"
                 break
         if stats.connections:
-            budget = reason.rsplit("within ", 1)[1]
+            within = reason.rsplit("within ", 1)[1]
             status = Status.SUCCESS
-            reason = f"the cheapest of {stats.connections} connections within {budget}"
+            reason = f"the cheapest of {stats.connections} connections within {within}"
         stats.rrt_steps, stats.tree_nodes, stats.stop_reason = steps, tree.count, reason
         return tree, found, status, expansion
 
@@ -603,16 +640,17 @@ class ParkingPlanner:
         poses, dirs, kap, source = _join(*rrt_part, self.target, line, at)
         n_raw = len(rrt_part[1])
         raw = _path(v, poses, dirs, kap, source)
-        if not (s.smooth and n_raw > 1):
+        if not (s.smooth and n_raw > 1) or budget.passed():  # out of time: the path as connected
             return raw, None
         goal = self.target.lines[line].poses[-1]
         tol = (s.goal_tolerance_xy, s.goal_tolerance_yaw)
         smoothed = smooth(self.checker.model, mo, (poses, dirs, kap), n_raw, goal, tol, s.smoothing)
         shuffles = cusp_repair.needed(smoothed[1], smoothed[3], s.repair, s.smoothing.short_run)
-        if s.method == "model" and shuffles:
+        if s.method == "model" and shuffles and budget.left() > 0:
+            rs = replace(s.repair, time_limit_s=min(s.repair.time_limit_s, budget.left()))  # in the deadline
             with stats.timed("repair_time_s"):
                 smoothed, stats.repair = cusp_repair.repair(
-                    self.checker, mo, self.local, smoothed, dirs, n_raw, goal, tol, s.repair, s.smoothing
+                    self.checker, mo, self.local, smoothed, dirs, n_raw, goal, tol, rs, s.smoothing
                 )  # fmt: skip
         sp, sd, sk, n_rrt = smoothed
         return _path(v, sp, sd, sk, np.concatenate((np.full(n_rrt, SOURCE_RRT), source[n_raw:]))), raw
@@ -694,7 +732,8 @@ def plan(
     'success'
     """
     started = time.perf_counter()
-    return ParkingPlanner(scenario, settings, checker)._plan(seed, started)
+    s = settings or PlannerSettings()
+    return ParkingPlanner(scenario, s, checker, _deadline=started + s.time_limit_s)._plan(seed, started)
 
 
 def _path(v, poses, dirs, kap, source) -> Path:

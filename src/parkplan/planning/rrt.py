@@ -33,6 +33,7 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
+from parkplan.budget import kernel_passed
 from parkplan.geometry.borrowed import borrowed
 from parkplan.geometry.collision import CollisionModel, pose_free
 from parkplan.geometry.pursuit import Motions, best_candidate, resolve
@@ -114,6 +115,7 @@ class GrowthParams(NamedTuple):
     track_lead: int  # how far ahead on the line it aims [motions]
     basin_xy: float  # track from nodes this near a candidate too (0: off) [m]
     basin_yaw: float  # [rad]
+    deadline: float = np.inf  # time.perf_counter() reading at which the batch stops early (inf: none)
 
 
 class Draws(NamedTuple):
@@ -189,7 +191,7 @@ def grow(model: CollisionModel, mo: Motions, tree: RRTNodes, count: int, tg: Pac
     connection always beats a tracking join: the tree grows as without tracking, a run whose first
     connection is rigid ends as without it, and with ``stop="paper"`` a batch with any rigid
     connection keeps the cheapest rigid one. With ``p.early`` the kernel returns at the first
-    connection.
+    connection, and past ``p.deadline`` (checked every 64 steps) it returns early.
 
     Returns
     -------
@@ -217,6 +219,8 @@ def grow(model: CollisionModel, mo: Motions, tree: RRTNodes, count: int, tg: Pac
     ends = horizon_ends(mo, max(p.track_lead, 1))
     best = found.record
     for it in range(draws.choice.shape[0]):
+        if (it & 63) == 63 and kernel_passed(p.deadline):  # the clock every 64 steps: past it, stop
+            return count, ptr, it
         px, py, pyaw, ptr = _choose(model, tg, draws, it, ptr, p.bias)
         ok, nn, ax, ay, ayaw, dr, k = _extend(model, mo, tree.poses, count, grid, px, py, pyaw, p.alternates,
                                               blocked, skip, it)  # fmt: skip

@@ -93,6 +93,8 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
+from parkplan import budget
+from parkplan.budget import kernel_passed
 from parkplan.checks import in_range, integer, non_negative, optional, positive, setting, validate
 from parkplan.geometry.borrowed import borrowed
 from parkplan.geometry.collision import (
@@ -603,6 +605,7 @@ def _fixed_angle_line(
     n_trans: int,
 ) -> Line | None:
     """The line of :func:`_fixed_angle_lines` at one fixed angle ``steer``, or None if dropped."""
+    budget.check("the target tree's lines")
     step = vehicle.step
     per = settings.nodes_per_line
     max_arc = _max_arc(settings, step)
@@ -804,8 +807,9 @@ def open_tree_by_search(model: CollisionModel, vehicle: Vehicle, goal: np.ndarra
             model, g, vehicle.center_offset, kappas, macro * step, settings.open_search_cell,
             math.radians(settings.open_search_yaw_cell_deg), lateral, sign, need, d, test,
             int(math.ceil(max_arc / macro)), settings.open_search_max_nodes, settings.search_max_exits,
-            *any_heading,
+            *any_heading, budget.current(),
         )  # fmt: skip
+        budget.check("the target tree's open search")
         searched.append(len(poses))
         for node in found:
             segs = [(k, dd, n * macro) for k, dd, n in _segments(parent, kap, dirs, int(node))]
@@ -908,6 +912,7 @@ def _shuffle_lines(model, vehicle, goal, head, pose, exit_dir: int, kappa: float
     head = list(head)
     best: tuple[list[Line], int, int] = ([], len(steers), 0)
     for k in range(settings.max_shuffles + 1):
+        budget.check("the target tree's shuffle")
         lines, lost = _fixed_angle_lines(model, vehicle, goal, head, pose, exit_dir, steers, settings, kappa,
                                          quarter)  # fmt: skip
         if _score(lines) > _score(best[0]):
@@ -1056,7 +1061,7 @@ def _doubled(keys: np.ndarray, value: np.ndarray):
 
 @njit(cache=True)
 def _escape_search(model, goal, off, kappas, step, cell, yaw_cell, lateral, sign, need, exit_dir,
-                   test_kappas, max_arc, max_nodes, max_found, want_yaw, yaw_tol):  # fmt: skip
+                   test_kappas, max_arc, max_nodes, max_found, want_yaw, yaw_tol, deadline):  # fmt: skip
     """Fewest-cusp search over single motions out of a slot (see :func:`tree_by_search`).
 
     Breadth first with cusps as the cost (a 0-1 search: a motion in the direction of the one before
@@ -1067,6 +1072,9 @@ def _escape_search(model, goal, off, kappas, step, cell, yaw_cell, lateral, sign
     ``want_yaw`` (any heading for ``yaw_tol`` >= pi); escapes are recorded, not expanded.
     Each node keeps the growth its rectangle was proved free with, so a motion from it need not
     test its start again (:func:`~parkplan.geometry.collision.motion_free_from`).
+    The clock is read every 256 expansions: past ``deadline`` (a ``time.perf_counter`` reading; inf:
+    none) the search stops as if its budget were spent, and the caller's :func:`parkplan.budget.check`
+    reports it.
     Returns the node poses, parents, curvatures, directions, and the escape nodes found.
     """
     poses = np.empty((max_nodes, 3))
@@ -1088,7 +1096,11 @@ def _escape_search(model, goal, off, kappas, step, cell, yaw_cell, lateral, sign
     gcx, gcy = goal[0] + off * c, goal[1] + off * s
     found = np.empty(max_found, dtype=np.int64)
     n, nf = 1, 0
+    expanded = 0
     while front < back and nf < max_found and n < max_nodes:
+        expanded += 1
+        if (expanded & 255) == 0 and kernel_passed(deadline):
+            break
         i = queue[front]
         front += 1
         x, y, yaw = poses[i, 0], poses[i, 1], poses[i, 2]
@@ -1158,8 +1170,9 @@ def _search_lines(model, vehicle, goal, settings, steers, lateral: bool, sign: i
     poses, parent, kap, dirs, found = _escape_search(
         model, np.asarray(goal, dtype=float), vehicle.center_offset, kappas, step, settings.search_cell,
         math.radians(settings.search_yaw_cell_deg), lateral, sign, need, exit_dir, test, max_arc,
-        settings.search_max_nodes, settings.search_max_exits, heading[0], heading[1],
+        settings.search_max_nodes, settings.search_max_exits, heading[0], heading[1], budget.current(),
     )  # fmt: skip
+    budget.check("the target tree's search")
     lines: list[Line] = []
     cusps = 0
     n_straight = int(round(settings.max_straight / step))
@@ -1213,8 +1226,9 @@ def _turned_round_lines(model, vehicle, goal, settings, heads, steers, exit_dir:
             model, start, vehicle.center_offset, kappas, macro * step, settings.open_search_cell,
             math.radians(settings.open_search_yaw_cell_deg), lateral, sign, need, exit_dir, test,
             int(math.ceil(_max_arc(settings, step) / macro)), settings.open_search_max_nodes,
-            settings.search_max_exits, heading[0], heading[1],
+            settings.search_max_exits, heading[0], heading[1], budget.current(),
         )  # fmt: skip
+        budget.check("the target tree's turning search")
         searched += len(poses)
         for node in found:
             turn = [(k, d, n * macro) for k, d, n in _segments(parent, kap, dirs, int(node))]
@@ -1338,6 +1352,9 @@ def build_tree(
     kept if it yields more complete lines (then more lines), and after it the search
     (:func:`tree_by_search`); for an open goal (no shuffle strategy) ``shuffle`` turns on the open
     search (:func:`open_tree_by_search`) instead. The planner asks for this.
+
+    Under a deadline (:func:`parkplan.budget.until`) the builder and its fall-backs stop once it has
+    passed and raise :class:`parkplan.budget.OutOfTimeError`.
     """
     parked = np.atleast_2d(np.asarray(parked, dtype=float))
     for p in parked:
@@ -1386,5 +1403,6 @@ def _run_on(tree: TargetTree, model: CollisionModel, vehicle: Vehicle, settings:
     """The tree with its complete lines run on (:func:`_extended`) if its kind is in ``extend_kinds``."""
     if tree.kind not in settings.extend_kinds:
         return tree
+    budget.check("the target tree's lines")
     lines = tuple(_extended(model, vehicle, line, settings) if line.complete else line for line in tree.lines)
     return replace(tree, lines=lines)
