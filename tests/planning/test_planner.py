@@ -117,10 +117,11 @@ def test_step_budget_is_reported():
 
 
 def test_time_budget_is_reported():
+    """The budget covers the whole plan (issue 23): 1 us runs out while the target tree is built."""
     settings = PlannerSettings(stop="paper", time_limit_s=1e-6, batch_steps=10, shortcut=NO_SHORTCUT)
     r = plan(perpendicular_lot(), settings, seed=0)
     assert r.status is Status.TIME_BUDGET_EXHAUSTED
-    assert r.stats.rrt_steps == 10
+    assert r.stats.rrt_steps == 0 and "target tree" in r.stats.stop_reason
 
 
 def test_a_reeds_shepp_expansion_connects_where_the_rrt_has_not_yet():
