@@ -93,6 +93,8 @@ def test_version_and_import_as_a_user_who_cannot_write_the_package() -> None:
         pytest.skip("nobody can write the package folder here")
     env = {"PATH": os.environ.get("PATH", "/usr/bin:/bin"), "HOME": "/nonexistent/parkplan-test"}
     exe = Path(sys.executable)
+    if subprocess.run([*prefix, str(exe), "-c", "pass"], env=env, check=False).returncode != 0:
+        pytest.skip(f"nobody cannot run {exe} here")
     version = subprocess.run([*prefix, str(exe), "-m", "parkplan.cli", "--version"], env=env,
                              capture_output=True, text=True, check=False, timeout=120)  # fmt: skip
     assert version.returncode == 0, version.stderr

@@ -233,9 +233,12 @@ def main() -> None:
 @click.option("--no-trajectory", is_flag=True, default=False, help="Leave out the trajectory stage.")
 @click.option("--animate", "animate_out", type=click.Path(dir_okay=False), default=None,
               help="Write an animation of the plan (.gif, or .mp4 with ffmpeg).")
+@click.option("--no-timing", is_flag=True, default=False,
+              help="Leave the wall-clock figures (*_time_s) out of the --out file: the same inputs and seed "
+                   "then write the same file, byte for byte.")
 def plan(target, method, stop, seed, max_steps, time_limit, fmt, vehicle, max_steer_deg, slot, out,
          plot, safety_margin, soft_margin, no_repair, no_shortcut, max_speed, max_accel, max_steer_rate,
-         tpcap_csv, profile, comfort, no_trajectory, animate_out) -> None:
+         tpcap_csv, profile, comfort, no_trajectory, animate_out, no_timing) -> None:
     """Plan, verify and summarise: TARGET is perpendicular, parallel, echelon, a scenario file
     (.json) or a TPCAP case (.csv, read with the TPCAP car)."""
     from dataclasses import replace
@@ -308,7 +311,7 @@ def plan(target, method, stop, seed, max_steps, time_limit, fmt, vehicle, max_st
     if out or animate_out:
         from parkplan.world.planfile import plan_document, write_plan
 
-        document = plan_document(scenario, result, verdict)
+        document = plan_document(scenario, result, verdict, timing=not no_timing)
     if out:
         with _Writing("--out", out):
             write_plan(out, document)

@@ -83,13 +83,22 @@ def trees_of(result: PlanResult) -> dict:
     return out
 
 
+#: Stats that are wall-clock readings: they differ between identical runs (all end in ``_time_s``).
+TIMING_SUFFIX = "_time_s"
+
+
 def plan_document(
-    scenario: Scenario, result: PlanResult, verdict: dict | None = None, trees: bool = True
-) -> dict:
+    scenario: Scenario, result: PlanResult, verdict: dict | None = None, trees: bool = True,
+    timing: bool = True,
+) -> dict:  # fmt: skip
     """The plan-file form of ``result`` for ``scenario`` (module docstring), with ``verdict`` among
-    its stats and, when ``trees``, the trees."""
+    its stats and, when ``trees``, the trees. Without ``timing`` the stats leave out the wall-clock
+    figures (every ``*_time_s``), so that the same inputs and seed give the same document, byte
+    for byte, in any process."""
     out = result.to_dict()
     out["stats"].update(verdict or {})
+    if not timing:
+        out["stats"] = {k: v for k, v in out["stats"].items() if not k.endswith(TIMING_SUFFIX)}
     out["scenario"] = scenario.to_dict()
     if trees:
         out["trees"] = trees_of(result)
