@@ -19,22 +19,16 @@ import pytest
 from parkplan import _cache
 
 
-def _read_only_package(tmp_path: Path) -> Path:
-    package = tmp_path / "site" / "parkplan"
-    (package / "geometry" / "__pycache__").mkdir(parents=True)
-    for folder in (package / "geometry" / "__pycache__", package / "geometry", package):
-        folder.chmod(0o555)
-    return package
-
-
 @pytest.fixture
-def read_only(tmp_path):
-    if os.geteuid() == 0:
-        pytest.skip("root writes anywhere: the read-only package needs another user (see the last test)")
-    package = _read_only_package(tmp_path)
-    yield package
-    for folder in (package, package / "geometry", package / "geometry" / "__pycache__"):
-        folder.chmod(0o755)
+def read_only(tmp_path, monkeypatch):
+    """A package folder numba cannot write (as the unit tests may run as root, who can write any
+    folder, the test of the folder itself is replaced; the last test runs as another user)."""
+    package = tmp_path / "site" / "parkplan"
+    package.mkdir(parents=True)
+    monkeypatch.setattr(_cache, "_package_writable", lambda folder: folder != package)
+    real = _cache._writable
+    monkeypatch.setattr(_cache, "_writable", lambda f: not str(f).startswith("/nonexistent") and real(f))
+    return package
 
 
 def test_a_writable_package_keeps_numbas_own_cache(tmp_path) -> None:
