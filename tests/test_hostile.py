@@ -237,3 +237,11 @@ def test_scenario_from_dict_refuses_too_many_obstacles_before_checking_them() ->
     data["obstacles"] = [{"polygon": "not checked"}] * (MAX_OBSTACLES + 1)
     with pytest.raises(ScenarioError, match=r"^obstacles: 10001 obstacles"):
         scenario_from_dict(data)
+
+
+def test_a_vehicle_step_of_a_tenth_of_a_millimetre_is_refused(tmp_path, lot) -> None:
+    """0.1 mm motions made one target-tree kernel call run 40 s past a 2 s limit."""
+    data = json.loads(json.dumps(lot))
+    data["vehicle"]["step"] = 1e-4
+    line = _one_line_error(_run("plan", str(_write(tmp_path, data)), "--time-limit", "2"), "vehicle.step")
+    assert "[0.01, 5]" in line

@@ -39,7 +39,7 @@ class Vehicle:
     max_steer_deg : float
         Limit of the equivalent front wheel angle |phi| [deg]; the paper uses 30.
     step : float
-        Length of one motion [m]; the paper uses 0.1 (V = 0.1 m/s for 1 s).
+        Length of one motion [m], 0.01 to 5; the paper uses 0.1 (V = 0.1 m/s for 1 s).
     max_speed : float
         Limit of the speed |v| of a trajectory [m/s].
     max_accel : float
@@ -56,7 +56,8 @@ class Vehicle:
     width: float = setting(1.8, positive)
     rear_overhang: float = setting(1.0, positive)
     max_steer_deg: float = setting(30.0, in_range(0.0, 90.0, open_low=True, open_high=True))
-    step: float = setting(0.1, positive)
+    # below 1 cm a 10 m target-tree line is over 1,000 motions (0.1 mm took 40 s in one kernel call)
+    step: float = setting(0.1, in_range(0.01, 5.0))
     max_speed: float = setting(2.5, positive)
     max_accel: float = setting(1.0, positive)
     max_steer_rate: float = setting(0.5, positive)
