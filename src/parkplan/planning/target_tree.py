@@ -1072,7 +1072,7 @@ def _escape_search(model, goal, off, kappas, step, cell, yaw_cell, lateral, sign
     ``want_yaw`` (any heading for ``yaw_tol`` >= pi); escapes are recorded, not expanded.
     Each node keeps the growth its rectangle was proved free with, so a motion from it need not
     test its start again (:func:`~parkplan.geometry.collision.motion_free_from`).
-    The clock is read every 256 expansions: past ``deadline`` (a ``time.perf_counter`` reading; inf:
+    The clock is read every 16 expansions: past ``deadline`` (a ``time.perf_counter`` reading; inf:
     none) the search stops as if its budget were spent, and the caller's :func:`parkplan.budget.check`
     reports it.
     Returns the node poses, parents, curvatures, directions, and the escape nodes found.
@@ -1099,7 +1099,7 @@ def _escape_search(model, goal, off, kappas, step, cell, yaw_cell, lateral, sign
     expanded = 0
     while front < back and nf < max_found and n < max_nodes:
         expanded += 1
-        if (expanded & 255) == 0 and kernel_passed(deadline):
+        if (expanded & 15) == 0 and kernel_passed(deadline):
             break
         i = queue[front]
         front += 1
