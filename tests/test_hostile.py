@@ -245,3 +245,27 @@ def test_a_vehicle_step_of_a_tenth_of_a_millimetre_is_refused(tmp_path, lot) -> 
     data["vehicle"]["step"] = 1e-4
     line = _one_line_error(_run("plan", str(_write(tmp_path, data)), "--time-limit", "2"), "vehicle.step")
     assert "[0.01, 5]" in line
+
+
+@pytest.mark.parametrize("field,value", [("wheelbase", 1e-300), ("wheelbase", 5e-324), ("width", 1e9),
+                                         ("max_speed", 1e-300)])  # fmt: skip
+def test_degenerate_cars_are_refused(tmp_path, lot, field: str, value: float) -> None:
+    """A wheelbase of 1e-300 m divided by zero in the planner and gave a "success" the verifier
+    refused (found by benchmarks/fuzz.py)."""
+    data = json.loads(json.dumps(lot))
+    data["vehicle"][field] = value
+    _one_line_error(_run("plan", str(_write(tmp_path, data))), f"vehicle.{field}")
+
+
+def test_a_car_option_out_of_range_names_the_option() -> None:
+    line = _one_line_error(_run("plan", "perpendicular", "--max-speed", "1000"), "--max-speed")
+    assert "[0.01, 100]" in line
+
+
+def test_plan_file_with_an_integer_beyond_any_float_is_one_line() -> None:
+    from parkplan.world.planfile import PlanFileError, plan_from_dict
+
+    doc = {"poses": [[0.0, 0.0, 10**400]], "directions": [], "steering": [], "source": [],
+           "scenario": perpendicular_lot().to_dict()}  # fmt: skip
+    with pytest.raises(PlanFileError, match="^poses: must be a list of numbers"):
+        plan_from_dict(doc)

@@ -127,7 +127,9 @@ def polygons(draw) -> list:
 
 
 def _many_boxes(draw, n: int, doc: dict) -> list:
-    gx, gy = doc["goal"]["x"], doc["goal"]["y"]
+    goal = doc.get("goal")
+    near = isinstance(goal, dict) and all(isinstance(goal.get(k), float) for k in "xy")
+    gx, gy = (goal["x"], goal["y"]) if near else (0.0, 0.0)
     rng = np.random.default_rng(draw(st.integers(0, 2**32 - 1)))
     centres = rng.uniform(-40, 40, size=(n, 2)) + [gx, gy]
     square = [[0.0, 0.0], [0.3, 0.0], [0.3, 0.3], [0.0, 0.3]]

@@ -173,6 +173,10 @@ def load_target(target: str, fmt: str | None = None, vehicle: str | None = None,
     try:
         return load_source(target, fmt, vehicle, **car)
     except (ScenarioError, ValueError) as err:
+        name, sep, problem = str(err).partition(":")
+        field = name.removeprefix("vehicle.")
+        if sep and name.startswith("vehicle.") and car.get(field) is not None:  # an option set it
+            raise InputError(f"--{field.replace('_', '-')}:{problem}") from None
         raise InputError(str(err)) from None
 
 

@@ -29,38 +29,41 @@ class Vehicle:
     Parameters
     ----------
     wheelbase : float
-        Distance between the axles L [m].
+        Distance between the axles L [m], 0.5 to 20.
     length : float
-        Overall body length [m].
+        Overall body length [m], 0.5 to 30.
     width : float
-        Overall body width [m].
+        Overall body width [m], 0.3 to 10.
     rear_overhang : float
-        Distance from the rear axle to the rear bumper [m].
+        Distance from the rear axle to the rear bumper [m], above 0 and at most 10.
     max_steer_deg : float
         Limit of the equivalent front wheel angle |phi| [deg]; the paper uses 30.
     step : float
         Length of one motion [m], 0.01 to 5; the paper uses 0.1 (V = 0.1 m/s for 1 s).
     max_speed : float
-        Limit of the speed |v| of a trajectory [m/s].
+        Limit of the speed |v| of a trajectory [m/s], 0.01 to 100.
     max_accel : float
-        Limit of the acceleration |a| [m/s^2].
+        Limit of the acceleration |a| [m/s^2], 0.01 to 100.
     max_steer_rate : float
-        Limit of the steering rate |d phi / dt| [rad/s].
+        Limit of the steering rate |d phi / dt| [rad/s], 0.01 to 100.
     max_jerk : float or None
         Limit of the jerk |da / dt| [m/s^3]; None: none. Trajectories do not use it yet: a value is
         accepted and written back, and the trajectory stage refuses to plan with it (it says so).
     """
 
-    wheelbase: float = setting(2.6, positive)
-    length: float = setting(4.7, positive)
-    width: float = setting(1.8, positive)
-    rear_overhang: float = setting(1.0, positive)
+    # Scale limits (issue 23): a car from a toy to a lorry. A wheelbase of 1e-300 m made every curvature
+    # overflow (a division by zero, and a "success" the verifier refused); a speed limit of 1e-300 m/s
+    # would need more trajectory samples than memory holds.
+    wheelbase: float = setting(2.6, in_range(0.5, 20.0))
+    length: float = setting(4.7, in_range(0.5, 30.0))
+    width: float = setting(1.8, in_range(0.3, 10.0))
+    rear_overhang: float = setting(1.0, in_range(0.0, 10.0, open_low=True))
     max_steer_deg: float = setting(30.0, in_range(0.0, 90.0, open_low=True, open_high=True))
     # below 1 cm a 10 m target-tree line is over 1,000 motions (0.1 mm took 40 s in one kernel call)
     step: float = setting(0.1, in_range(0.01, 5.0))
-    max_speed: float = setting(2.5, positive)
-    max_accel: float = setting(1.0, positive)
-    max_steer_rate: float = setting(0.5, positive)
+    max_speed: float = setting(2.5, in_range(0.01, 100.0))
+    max_accel: float = setting(1.0, in_range(0.01, 100.0))
+    max_steer_rate: float = setting(0.5, in_range(0.01, 100.0))
     max_jerk: float | None = setting(None, optional(positive))
 
     def __post_init__(self) -> None:

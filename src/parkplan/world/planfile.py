@@ -113,7 +113,7 @@ def write_plan(target: str | FilePath, document: dict) -> None:
 def _array(data: dict, key: str, shape_tail: tuple[int, ...] = ()) -> np.ndarray:
     try:
         arr = np.asarray(data[key], dtype=float)
-    except (TypeError, ValueError):
+    except (TypeError, ValueError, OverflowError):  # an int beyond any float, too
         raise PlanFileError(f"{key}: must be a list of numbers") from None
     if arr.size == 0:
         return arr.reshape((0, *shape_tail))
