@@ -777,6 +777,8 @@ def warm_up() -> float:
     from parkplan.world.lots import echelon_lot
 
     t0 = time.perf_counter()
-    plan(echelon_lot(), PlannerSettings(stop="early"), seed=0)
+    # No time limit: a first run compiles inside this plan, and a deadline passed while compiling
+    # would skip the stages after the search (and leave their kernels to compile in the next plan).
+    plan(echelon_lot(), PlannerSettings(stop="early", time_limit_s=math.inf), seed=0)
     load_kernels()  # the cusp repair's (cusp_repair.py)
     return time.perf_counter() - t0
