@@ -347,7 +347,7 @@ class ParkingPlanner:
             self.invalid = (Status.INVALID_GOAL, "the goal pose is in collision or outside the bounds")
         elif not self._parked_at_start() and not self._can_move(local.start[None]):
             self.invalid = (Status.INVALID_START, "the start is boxed in: no motion from it is free")
-        elif not self._parked_at_start() and not self._can_move(parked):
+        elif not self._parked_at_start() and not any(self._can_move(p[None]) for p in parked):
             self.invalid = (Status.INVALID_GOAL, "the goal is walled in: no motion from it is free")
         else:
             with self.stats.timed("tree_time_s"):
