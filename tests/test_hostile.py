@@ -269,3 +269,10 @@ def test_plan_file_with_an_integer_beyond_any_float_is_one_line() -> None:
            "scenario": perpendicular_lot().to_dict()}  # fmt: skip
     with pytest.raises(PlanFileError, match="^poses: must be a list of numbers"):
         plan_from_dict(doc)
+
+
+def test_a_tpcap_vertex_at_1e200_is_one_line(tmp_path) -> None:
+    path = tmp_path / "Case3.csv"
+    path.write_text(_case_text().replace(",10,10,11,10,", ",1e200,10,11,10,", 1))
+    line = _one_line_error(_run("plan", str(path)), "Case3")
+    assert "obstacles[0].polygon[0][0]" in line and "farther out" in line
