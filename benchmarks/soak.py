@@ -48,26 +48,36 @@ def main() -> None:
     statuses: collections.Counter = collections.Counter()
     times = np.empty(args.n)
     unverified: list[tuple[int, str]] = []
+    errors: list[tuple[int, str, str]] = []
     marks = {}
     t_all = time.perf_counter()
     for i in range(args.n):
         kind = KINDS[i % len(KINDS)]
         sc = random_lot(kind, np.random.default_rng([args.seed, i]), name=f"soak-{kind}-{i}")
-        result = plan(sc, settings, seed=i)
-        times[i] = result.stats.total_time_s
-        statuses[result.status.value] += 1
-        if result.success:
+        t0 = time.perf_counter()
+        try:
+            result = plan(sc, settings, seed=i)
+        except Exception as err:  # noqa: BLE001 - a soak counts what breaks, and goes on
+            times[i] = time.perf_counter() - t0
+            statuses["error"] += 1
+            errors.append((i, kind, f"{type(err).__name__}: {err}"))
+            print(f"problem {i} ({kind}) raised {type(err).__name__}: {err}", flush=True)
+            result = None
+        if result is not None:
+            times[i] = result.stats.total_time_s
+            statuses[result.status.value] += 1
+        if result is not None and result.success:
             ok = verify_result(sc, result).ok
             ok = ok and (result.trajectory is None or verify_trajectory(sc, result.trajectory).ok)
             if not ok:
                 unverified.append((i, kind))
-        if i + 1 in (1000, args.n) or (i + 1) % 1000 == 0:
+        if i + 1 == args.n or (i + 1) % 1000 == 0:
             marks[i + 1] = (_rss_mb(), _peak_mb())
             done = times[: i + 1]
             print(f"{i + 1:6d} problems, {time.perf_counter() - t_all:7.0f} s: RSS {marks[i + 1][0]:.0f} MB "
                   f"(peak {marks[i + 1][1]:.0f} MB); median plan of the last 1000 "
                   f"{1e3 * np.median(done[-1000:]):.1f} ms; {statuses['success']} successes, "
-                  f"{len(unverified)} unverified", flush=True)  # fmt: skip
+                  f"{len(unverified)} unverified, {len(errors)} errors", flush=True)  # fmt: skip
     w = min(args.window, args.n // 2)
     first, last = np.median(times[:w]), np.median(times[-w:])
     succ = statuses["success"]
@@ -75,7 +85,7 @@ def main() -> None:
           f"{time.perf_counter() - t_all:.0f} s")
     print("statuses: " + ", ".join(f"{k} {v}" for k, v in statuses.most_common()))
     print(f"successes {succ}, verified (path and trajectory) {succ - len(unverified)}; unverified: "
-          f"{unverified[:10] or 'none'}")
+          f"{unverified[:10] or 'none'}; errors: {errors[:10] or 'none'}")
     print(f"plan time median: first {w} {1e3 * first:.1f} ms, last {w} {1e3 * last:.1f} ms, "
           f"drift {100 * (last / first - 1):+.1f} %; p95 first {1e3 * np.percentile(times[:w], 95):.1f} ms, "
           f"last {1e3 * np.percentile(times[-w:], 95):.1f} ms; max {times.max():.2f} s")

@@ -313,3 +313,17 @@ def test_a_plan_with_a_step_of_a_fraction_of_a_millimetre_gets_the_steering_pass
     local = planner.plan_local(0).path
     assert refine(local, planner.checker.model, sc.vehicle, TrajectorySettings()) is not None
     assert verify_trajectory(sc, r.trajectory).ok and r.trajectory.duration < 1.25 * r.trajectory.lower_bound
+
+
+@pytest.mark.parametrize("lengths", [[0.1, 0.004], [0.1, 0.1, 0.004], [-0.1, 0.1, 0.1, 0.003]])
+def test_a_short_last_step_of_a_run_joins_the_step_before(lengths) -> None:
+    """Issue 23 (found by benchmarks/soak.py): ``groups[-2] += groups.pop()`` took its target before
+    the pop, so two groups raised IndexError and three or more lost one."""
+    from parkplan.trajectory.stage import _merge_short
+
+    s = np.array(lengths)
+    poses = np.column_stack((np.cumsum(np.r_[0.0, np.abs(s)]), np.zeros(len(s) + 1), np.zeros(len(s) + 1)))
+    merged_poses, merged_s, merged_k = _merge_short(poses, s, np.zeros(len(s)))
+    assert len(merged_s) == len(s) - 1
+    assert np.isclose(merged_s.sum(), s.sum()) and np.isclose(merged_s[-1], s[-2] + s[-1])
+    assert np.array_equal(merged_poses[-1], poses[-1]) and len(merged_poses) == len(merged_s) + 1

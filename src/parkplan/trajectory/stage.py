@@ -285,7 +285,8 @@ def _merge_short(poses: np.ndarray, s: np.ndarray, kappa: np.ndarray):
         last_of_run = i == len(s) - 1 or np.sign(s[i + 1]) != np.sign(s[i])
         short = abs(s[groups[-1]].sum()) < MIN_PASS_STEP
         if last_of_run and short and len(groups) > 1 and np.sign(s[groups[-2][0]]) == np.sign(s[i]):
-            groups[-2] += groups.pop()  # a short end of a run joins the step before
+            tail = groups.pop()  # a short end of a run joins the step before (popped first: with
+            groups[-1] += tail  # ``groups[-2] += groups.pop()`` the target was taken before the pop)
     if len(groups) == len(s):
         return poses, s, kappa
     starts = [g[0] for g in groups]
