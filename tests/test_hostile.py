@@ -276,3 +276,22 @@ def test_a_tpcap_vertex_at_1e200_is_one_line(tmp_path) -> None:
     path.write_text(_case_text().replace(",10,10,11,10,", ",1e200,10,11,10,", 1))
     line = _one_line_error(_run("plan", str(path)), "Case3")
     assert "obstacles[0].polygon[0][0]" in line and "farther out" in line
+
+
+def test_a_steering_limit_of_1e_300_degrees_is_refused(tmp_path, lot) -> None:
+    """It overflowed an integer conversion in the planner (found by benchmarks/fuzz.py)."""
+    data = json.loads(json.dumps(lot))
+    data["vehicle"]["max_steer_deg"] = 1e-300
+    _one_line_error(_run("plan", str(_write(tmp_path, data))), "vehicle.max_steer_deg")
+    _one_line_error(_run("plan", "perpendicular", "--max-steer-deg", "0.01"), "--max-steer-deg")
+
+
+@pytest.mark.parametrize("trees", [{"search": {"nodes": [[0.0, 0.0, 0.0]], "parents": True}},
+                                   {"target": 5}, {"target": [[1.0, 2.0, 3.0]]}])  # fmt: skip
+def test_plan_file_trees_of_the_wrong_shape_are_one_line(trees) -> None:
+    from parkplan.world.planfile import PlanFileError, plan_from_dict
+
+    doc = {"poses": [[-8.0, 3.25, 0.0]], "directions": [], "steering": [], "source": [], "trees": trees,
+           "scenario": perpendicular_lot().to_dict()}  # fmt: skip
+    with pytest.raises(PlanFileError, match=r"^trees\."):
+        plan_from_dict(doc)

@@ -37,7 +37,8 @@ class Vehicle:
     rear_overhang : float
         Distance from the rear axle to the rear bumper [m], above 0 and at most 10.
     max_steer_deg : float
-        Limit of the equivalent front wheel angle |phi| [deg]; the paper uses 30.
+        Limit of the equivalent front wheel angle |phi| [deg], at least 0.1 and below 90; the paper
+        uses 30.
     step : float
         Length of one motion [m], 0.01 to 5; the paper uses 0.1 (V = 0.1 m/s for 1 s).
     max_speed : float
@@ -58,7 +59,8 @@ class Vehicle:
     length: float = setting(4.7, in_range(0.5, 30.0))
     width: float = setting(1.8, in_range(0.3, 10.0))
     rear_overhang: float = setting(1.0, in_range(0.0, 10.0, open_low=True))
-    max_steer_deg: float = setting(30.0, in_range(0.0, 90.0, open_low=True, open_high=True))
+    # below 0.1 deg (a turning radius over 1.5 km) 1e-300 overflowed an integer conversion
+    max_steer_deg: float = setting(30.0, in_range(0.1, 90.0, open_high=True))
     # below 1 cm a 10 m target-tree line is over 1,000 motions (0.1 mm took 40 s in one kernel call)
     step: float = setting(0.1, in_range(0.01, 5.0))
     max_speed: float = setting(2.5, in_range(0.01, 100.0))

@@ -117,7 +117,7 @@ def _array(data: dict, key: str, shape_tail: tuple[int, ...] = ()) -> np.ndarray
         raise PlanFileError(f"{key}: must be a list of numbers") from None
     if arr.size == 0:
         return arr.reshape((0, *shape_tail))
-    if arr.shape[1:] != shape_tail or not np.all(np.isfinite(arr)):
+    if arr.ndim != 1 + len(shape_tail) or arr.shape[1:] != shape_tail or not np.all(np.isfinite(arr)):
         form = "[x, y, yaw] triples" if shape_tail == (3,) else "finite numbers"
         raise PlanFileError(f"{key}: must be a list of {form}")
     return arr
@@ -163,7 +163,10 @@ def _trees(data: Any) -> tuple[list[np.ndarray], SearchTree | None]:
     if not isinstance(data, dict):
         raise PlanFileError("trees: must be an object")
     lines = []
-    for i, line in enumerate(data.get("target", [])):
+    target = data.get("target", [])
+    if not isinstance(target, list):
+        raise PlanFileError("trees.target: must be a list of lines")
+    for i, line in enumerate(target):
         lines.append(_array({f"trees.target[{i}]": line}, f"trees.target[{i}]", (3,)))
     search = None
     if "search" in data:
