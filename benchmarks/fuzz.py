@@ -31,11 +31,17 @@ def main() -> None:
     wall = time.perf_counter() - t0
     text = out.stdout + out.stderr
     totals = [0, 0, 0]
-    for name, passing, failing, invalid in re.findall(
-        r"::(\w+):\n.*?(\d+) passing, (\d+) failing, and (\d+) invalid", text, flags=re.S
-    ):
-        print(f"{name:58s} {int(passing):6d} passing {int(failing):3d} failing {int(invalid):5d} invalid")
-        totals = [totals[0] + int(passing), totals[1] + int(failing), totals[2] + int(invalid)]
+    # per test, the cases of its reuse and generate phases (the shrink phase re-runs variants)
+    for name, block in re.findall(r"::(\w+):\n(.*?)(?=\n\S|\Z)", text, flags=re.S):
+        counts = [0, 0, 0]
+        phases = re.findall(r"during (\w+) phase.*?(\d+) passing, (\d+) failing, and (\d+) invalid", block,
+                            flags=re.S)  # fmt: skip
+        for phase, *nums in phases:
+            if phase in ("reuse", "generate"):
+                counts = [c + int(n) for c, n in zip(counts, nums, strict=True)]
+        passing, failing, invalid = counts
+        print(f"{name:58s} {passing:6d} passing {failing:3d} failing {invalid:5d} invalid")
+        totals = [t + c for t, c in zip(totals, counts, strict=True)]
     print(f"{'total':58s} {totals[0]:6d} passing {totals[1]:3d} failing {totals[2]:5d} invalid "
           f"in {wall:.0f} s (pytest exit status {out.returncode})")
     if out.returncode != 0:
