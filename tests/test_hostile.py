@@ -295,3 +295,12 @@ def test_plan_file_trees_of_the_wrong_shape_are_one_line(trees) -> None:
            "scenario": perpendicular_lot().to_dict()}  # fmt: skip
     with pytest.raises(PlanFileError, match=r"^trees\."):
         plan_from_dict(doc)
+
+
+def test_plan_file_sources_that_are_not_names_are_one_line() -> None:
+    from parkplan.world.planfile import PlanFileError, plan_from_dict
+
+    doc = {"poses": [[-8.0, 3.25, 0.0], [-7.9, 3.25, 0.0]], "directions": [1], "steering": [0.0],
+           "source": [[]], "scenario": perpendicular_lot().to_dict()}  # fmt: skip
+    with pytest.raises(PlanFileError, match=r"^source: unknown step source \[\]"):
+        plan_from_dict(doc)

@@ -29,11 +29,11 @@ class Vehicle:
     Parameters
     ----------
     wheelbase : float
-        Distance between the axles L [m], 0.5 to 20.
+        Distance between the axles L [m], 0.01 to 20.
     length : float
-        Overall body length [m], 0.5 to 30.
+        Overall body length [m], 0.01 to 30.
     width : float
-        Overall body width [m], 0.3 to 10.
+        Overall body width [m], 0.01 to 10.
     rear_overhang : float
         Distance from the rear axle to the rear bumper [m], above 0 and at most 10.
     max_steer_deg : float
@@ -52,12 +52,12 @@ class Vehicle:
         accepted and written back, and the trajectory stage refuses to plan with it (it says so).
     """
 
-    # Scale limits (issue 23): a car from a toy to a lorry. A wheelbase of 1e-300 m made every curvature
-    # overflow (a division by zero, and a "success" the verifier refused); a speed limit of 1e-300 m/s
-    # would need more trajectory samples than memory holds.
-    wheelbase: float = setting(2.6, in_range(0.5, 20.0))
-    length: float = setting(4.7, in_range(0.5, 30.0))
-    width: float = setting(1.8, in_range(0.3, 10.0))
+    # Scale limits (issue 23), from a toy car (the verifier's tests use 2 cm ones) to a lorry: a
+    # wheelbase of 1e-300 m made every curvature overflow (a division by zero, and a "success" the
+    # verifier refused); a speed limit of 1e-300 m/s would need more trajectory samples than memory.
+    wheelbase: float = setting(2.6, in_range(0.01, 20.0))
+    length: float = setting(4.7, in_range(0.01, 30.0))
+    width: float = setting(1.8, in_range(0.01, 10.0))
     rear_overhang: float = setting(1.0, in_range(0.0, 10.0, open_low=True))
     # below 0.1 deg (a turning radius over 1.5 km) 1e-300 overflowed an integer conversion
     max_steer_deg: float = setting(30.0, in_range(0.1, 90.0, open_high=True))

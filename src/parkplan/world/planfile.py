@@ -135,9 +135,9 @@ def _path(data: dict) -> Path | None:
     n = len(poses) - 1
     if len(directions) != n or len(steering) != n or not isinstance(source, list) or len(source) != n:
         raise PlanFileError(f"directions, steering, source: must have one entry per step ({n})")
-    unknown = sorted({s for s in source if s not in _SOURCES}, key=str)
+    unknown = sorted({repr(s) for s in source if not isinstance(s, str) or s not in _SOURCES})
     if unknown:
-        raise PlanFileError(f"source: unknown step source {unknown[0]!r} (one of {', '.join(_SOURCES)})")
+        raise PlanFileError(f"source: unknown step source {unknown[0]} (one of {', '.join(_SOURCES)})")
     return Path(poses, directions.astype(np.int8), steering, np.array([_SOURCES[s] for s in source], np.int8))
 
 
