@@ -176,7 +176,8 @@ def scenario_texts(draw, planning: bool = False) -> tuple[str, str]:
         elif how == "vehicle":
             names = ["wheelbase", "length", "width", "max_steer_deg", "step", "max_speed"]
             field = draw(st.sampled_from(names))
-            doc.setdefault("vehicle", {})[field] = draw(st.sampled_from(_ODD_NUMBERS[:12] + [0.5, 2.0]))
+            values = _ODD_NUMBERS[:12] + [0.01, 0.05, 0.5, 2.0]  # toy cars are valid from 0.01 m
+            doc.setdefault("vehicle", {})[field] = draw(st.sampled_from(values))
         done.append(how)
     return json.dumps(doc), "; ".join(done) or "valid"
 
