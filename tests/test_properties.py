@@ -177,7 +177,9 @@ def scenario_texts(draw, planning: bool = False) -> tuple[str, str]:
             names = ["wheelbase", "length", "width", "max_steer_deg", "step", "max_speed"]
             field = draw(st.sampled_from(names))
             values = _ODD_NUMBERS[:12] + [0.01, 0.05, 0.5, 2.0]  # toy cars are valid from 0.01 m
-            doc.setdefault("vehicle", {})[field] = draw(st.sampled_from(values))
+            if not isinstance(doc.get("vehicle"), dict):  # dropped or retyped before
+                doc["vehicle"] = {}
+            doc["vehicle"][field] = draw(st.sampled_from(values))
         done.append(how)
     return json.dumps(doc), "; ".join(done) or "valid"
 
