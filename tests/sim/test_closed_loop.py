@@ -121,8 +121,8 @@ def test_bench_closed_loop_writes_its_table(tmp_path):
     from parkplan.cli import main
 
     out = tmp_path / "cl"
-    args = ["bench", "--closed-loop", "--scenarios", "echelon,aisle:echelon:1", "--trials", "1", "--noise", "1",
-            "--workers", "1", "--out", str(out)]
+    args = ["bench", "--closed-loop", "--scenarios", "echelon,aisle:echelon:1", "--trials", "1",
+            "--noise", "1", "--workers", "1", "--out", str(out)]
     result = CliRunner().invoke(main, args)
     assert result.exit_code == 0, result.output
     table = (out / "closed_loop.md").read_text()

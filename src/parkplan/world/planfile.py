@@ -83,13 +83,22 @@ def trees_of(result: PlanResult) -> dict:
     return out
 
 
+#: Stats that are wall-clock readings: they differ between identical runs (all end in ``_time_s``).
+TIMING_SUFFIX = "_time_s"
+
+
 def plan_document(
-    scenario: Scenario, result: PlanResult, verdict: dict | None = None, trees: bool = True
-) -> dict:
+    scenario: Scenario, result: PlanResult, verdict: dict | None = None, trees: bool = True,
+    timing: bool = True,
+) -> dict:  # fmt: skip
     """The plan-file form of ``result`` for ``scenario`` (module docstring), with ``verdict`` among
-    its stats and, when ``trees``, the trees."""
+    its stats and, when ``trees``, the trees. Without ``timing`` the stats leave out the wall-clock
+    figures (every ``*_time_s``), so that the same inputs and seed give the same document, byte
+    for byte, in any process."""
     out = result.to_dict()
     out["stats"].update(verdict or {})
+    if not timing:
+        out["stats"] = {k: v for k, v in out["stats"].items() if not k.endswith(TIMING_SUFFIX)}
     out["scenario"] = scenario.to_dict()
     if trees:
         out["trees"] = trees_of(result)
@@ -104,11 +113,11 @@ def write_plan(target: str | FilePath, document: dict) -> None:
 def _array(data: dict, key: str, shape_tail: tuple[int, ...] = ()) -> np.ndarray:
     try:
         arr = np.asarray(data[key], dtype=float)
-    except (TypeError, ValueError):
+    except (TypeError, ValueError, OverflowError):  # an int beyond any float, too
         raise PlanFileError(f"{key}: must be a list of numbers") from None
     if arr.size == 0:
         return arr.reshape((0, *shape_tail))
-    if arr.shape[1:] != shape_tail or not np.all(np.isfinite(arr)):
+    if arr.ndim != 1 + len(shape_tail) or arr.shape[1:] != shape_tail or not np.all(np.isfinite(arr)):
         form = "[x, y, yaw] triples" if shape_tail == (3,) else "finite numbers"
         raise PlanFileError(f"{key}: must be a list of {form}")
     return arr
@@ -126,9 +135,9 @@ def _path(data: dict) -> Path | None:
     n = len(poses) - 1
     if len(directions) != n or len(steering) != n or not isinstance(source, list) or len(source) != n:
         raise PlanFileError(f"directions, steering, source: must have one entry per step ({n})")
-    unknown = sorted({s for s in source if s not in _SOURCES}, key=str)
+    unknown = sorted({repr(s) for s in source if not isinstance(s, str) or s not in _SOURCES})
     if unknown:
-        raise PlanFileError(f"source: unknown step source {unknown[0]!r} (one of {', '.join(_SOURCES)})")
+        raise PlanFileError(f"source: unknown step source {unknown[0]} (one of {', '.join(_SOURCES)})")
     return Path(poses, directions.astype(np.int8), steering, np.array([_SOURCES[s] for s in source], np.int8))
 
 
@@ -154,7 +163,10 @@ def _trees(data: Any) -> tuple[list[np.ndarray], SearchTree | None]:
     if not isinstance(data, dict):
         raise PlanFileError("trees: must be an object")
     lines = []
-    for i, line in enumerate(data.get("target", [])):
+    target = data.get("target", [])
+    if not isinstance(target, list):
+        raise PlanFileError("trees.target: must be a list of lines")
+    for i, line in enumerate(target):
         lines.append(_array({f"trees.target[{i}]": line}, f"trees.target[{i}]", (3,)))
     search = None
     if "search" in data:
@@ -197,7 +209,9 @@ def read_plan(source: str | FilePath) -> PlanFile:
     if not p.is_file():
         raise PlanFileError(f"{source}: no such plan file")
     try:
-        data = json.loads(p.read_text())
+        data = json.loads(p.read_text(encoding="utf-8-sig"))  # a byte-order mark is allowed, as in CSVs
+    except OSError as err:
+        raise PlanFileError(f"{source}: cannot be read ({err.strerror or err})") from None
     except (UnicodeDecodeError, json.JSONDecodeError) as err:
         raise PlanFileError(f"{source}: not JSON ({err})") from None
     except RecursionError:
