@@ -2,7 +2,8 @@
 the early statuses of a start boxed in and a goal walled in.
 
 The bounds on wall time here are loose (several times the limit) so that a loaded machine does not
-fail them; before the deadline these problems ran for 1.3-90 s past a 1 s limit.
+fail them, and each is timed on a second plan, after the first has compiled the kernels it needs;
+before the deadline these problems ran for 1.3-90 s past a 1 s limit.
 ``benchmarks/budgets.py`` measures the overshoot itself.
 """
 
@@ -49,6 +50,7 @@ def _start_in_ring(clear: float):
 
 
 def test_the_target_tree_search_stops_at_the_deadline() -> None:
+    plan(BOXED_MOUTH, PlannerSettings(time_limit_s=0.3), seed=0)  # a fresh install compiles the search here
     t0 = time.perf_counter()
     result = plan(BOXED_MOUTH, PlannerSettings(time_limit_s=0.3), seed=0)
     wall = time.perf_counter() - t0
@@ -60,8 +62,9 @@ def test_the_target_tree_search_stops_at_the_deadline() -> None:
 def test_the_rrt_stops_at_the_deadline_within_a_batch() -> None:
     """A start that can move but never leave its ring: the RRT runs out of time, not of steps; the
     kernel reads the clock within a batch, so the steps need not be a multiple of 1000."""
-    t0 = time.perf_counter()
     settings = PlannerSettings(method="rrt", time_limit_s=0.2, max_steps=10**9)
+    plan(_start_in_ring(1.0), settings, seed=0)  # compiled here on a fresh install
+    t0 = time.perf_counter()
     result = plan(_start_in_ring(1.0), settings, seed=0)
     wall = time.perf_counter() - t0
     assert result.status is Status.TIME_BUDGET_EXHAUSTED and result.path is None
