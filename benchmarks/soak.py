@@ -5,7 +5,8 @@ Problem ``i`` is generated lot ``i`` (``world.generate.random_lot`` drawn from
 ``default_rng([seed, i])``) of the kind ``KINDS[i % 3]``, planned with seed ``i`` under a time limit;
 every path and trajectory goes through the verifier. Drift compares the median plan time (the
 planner's ``total_time_s``) of the first and the last 1,000 problems, which are alike in kind and
-draw; RSS is read from /proc (current) and ``getrusage`` (peak).
+draw, and, without the draw's variance, of the first 1,000 planned again at the end. RSS is
+read from /proc (current) and ``getrusage`` (peak).
 
     python benchmarks/soak.py [--n 10000] [--seed 23] [--time-limit 1] [--stop early]
 
@@ -35,6 +36,15 @@ def _peak_mb() -> float:
     return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
 
 
+def _problem(seed: int, i: int):
+    kind = KINDS[i % len(KINDS)]
+    return kind, random_lot(kind, np.random.default_rng([seed, i]), name=f"soak-{kind}-{i}")
+
+
+def _plan_time(args: argparse.Namespace, settings: PlannerSettings, i: int) -> float:
+    return plan(_problem(args.seed, i)[1], settings, seed=i).stats.total_time_s
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--n", type=int, default=10_000)
@@ -52,8 +62,7 @@ def main() -> None:
     marks = {}
     t_all = time.perf_counter()
     for i in range(args.n):
-        kind = KINDS[i % len(KINDS)]
-        sc = random_lot(kind, np.random.default_rng([args.seed, i]), name=f"soak-{kind}-{i}")
+        kind, sc = _problem(args.seed, i)
         t0 = time.perf_counter()
         try:
             result = plan(sc, settings, seed=i)
@@ -80,6 +89,9 @@ def main() -> None:
                   f"{len(unverified)} unverified, {len(errors)} errors", flush=True)  # fmt: skip
     w = min(args.window, args.n // 2)
     first, last = np.median(times[:w]), np.median(times[-w:])
+    # the first window planned again by the same process: the same problems and seeds, so the
+    # difference is the process's own drift, not the draw of the problems
+    again = np.array([_plan_time(args, settings, i) for i in range(w)])
     succ = statuses["success"]
     print(f"\n{args.n} problems (seed {args.seed}, stop {args.stop}, time limit {args.time_limit:g} s) in "
           f"{time.perf_counter() - t_all:.0f} s")
@@ -89,6 +101,9 @@ def main() -> None:
     print(f"plan time median: first {w} {1e3 * first:.1f} ms, last {w} {1e3 * last:.1f} ms, "
           f"drift {100 * (last / first - 1):+.1f} %; p95 first {1e3 * np.percentile(times[:w], 95):.1f} ms, "
           f"last {1e3 * np.percentile(times[-w:], 95):.1f} ms; max {times.max():.2f} s")
+    print(f"the first {w} planned again after all {args.n}: median {1e3 * np.median(again):.1f} ms against "
+          f"{1e3 * first:.1f} ms the first time, drift {100 * (np.median(again) / first - 1):+.1f} %; "
+          f"per problem, median ratio {np.median(again / times[:w]):.3f}")
     for k, (rss, peak) in sorted(marks.items()):
         if k in (1000, args.n):
             print(f"memory after {k}: RSS {rss:.0f} MB, peak {peak:.0f} MB")

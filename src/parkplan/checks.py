@@ -137,3 +137,16 @@ def optional(rule: Rule) -> Rule:
         return None if problem is None else f"must be None or {problem.removeprefix('must be ')}"
 
     return check
+
+
+def each(rule: Rule) -> Rule:
+    """A tuple whose every item ``rule`` accepts."""
+
+    def check(value: Any) -> str | None:
+        if not isinstance(value, tuple):
+            return "must be a tuple"
+        problems = [rule(item) for item in value]
+        bad = next((i for i, p in enumerate(problems) if p is not None), None)
+        return None if bad is None else f"item {bad} {problems[bad]}"
+
+    return check

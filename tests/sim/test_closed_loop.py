@@ -106,9 +106,11 @@ def test_a_taken_goal_is_given_up_with_the_reason():
 
 def test_a_pedestrian_crossing_makes_it_wait():
     sc = perpendicular_lot()
-    first = parkplan.plan(sc, seed=0)
-    ahead = first.path.poses[len(first.path.poses) // 4]
-    walker = Mover(_box(ahead[0], ahead[1] + 4.0, 0.5, 0.5), (0.0, -1.0), 1.0, 8.0)
+    alone = simulate(sc, SimSettings(), seed=0)
+    ahead = alone.states[len(alone.states) // 4, :3]
+    t_there = alone.t[len(alone.states) // 4]
+    # 4 m from the car's way, walking at 0.6 m/s: on it a second before the car would pass
+    walker = Mover(_box(ahead[0], ahead[1] + 4.0, 0.5, 0.5), (0.0, -0.6), t_there - 4.0 / 0.6 - 1.0, 16.0)
     run = simulate(sc, SimSettings(), seed=0, movers=(walker,))
     _parked_and_checked(run, sc)
     assert run.waits_s > 0.5

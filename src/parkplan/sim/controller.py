@@ -207,6 +207,27 @@ class Tracker:
         ref = max(float(run.speed[e.index]), self.s.creep_speed)
         return min(ref, brake, self.vehicle.max_speed) * run.direction
 
+    def brake(self, pose: np.ndarray, v_meas: float, steer_meas: float, phase: str = "stop") -> Command:
+        """Stop where the car is, still steering along the run while it rolls to a stand: a car
+        braking on a curve that froze its wheels would leave the path it was cleared to drive."""
+        if self.phase != "drive" or self.done or abs(v_meas) <= self.s.standstill:
+            return Command(0.0, steer_meas, phase)
+        run = self.runs[self.run]
+        return Command(0.0, self._steer(run, self.project(pose), v_meas), phase)
+
+    def path_ahead(self, pose: np.ndarray, distance: float) -> np.ndarray | None:
+        """Where the car will be over the next ``distance`` of its run if its present lateral and
+        heading errors stay as they are: the run's poses ahead, each moved sideways by the lateral
+        error and turned by the heading error; ``None`` while not driving a run."""
+        if self.phase != "drive" or self.done:
+            return None
+        run, e = self.runs[self.run], self.project(pose)
+        hi = int(min(np.searchsorted(run.s, e.s + distance, side="right") + 1, len(run.s)))
+        ref = run.poses[e.index : hi]
+        normal = np.column_stack((-np.sin(ref[:, 2]), np.cos(ref[:, 2])))
+        out = np.column_stack((ref[:, :2] + e.lateral * normal, ref[:, 2] + e.heading))
+        return np.vstack((pose[None], out))
+
     def step(self, pose: np.ndarray, v_meas: float, steer_meas: float) -> Command:
         """The command for this tick from the estimated pose and the measured speed and steering."""
         if self.done:

@@ -77,7 +77,7 @@ class _Explorer(_Loop):
     def __init__(self, lot: Scenario, s: ExploreSettings, seed, appearances, movers) -> None:
         blind = replace(lot, obstacles=())  # what the car knows at the start: the layout, no obstacle
         super().__init__(blind, s.sim, seed, appearances, movers, None, planner=False)
-        self.world = type(self.world)(lot.obstacles, tuple(movers))
+        self.world = type(self.world)(lot.obstacles, tuple(movers), lot.bounds)
         self.lot, self.es = lot, s
         self.sensor = RangeSensor(lot.obstacles, s.sensor, vehicle=lot.vehicle)
         self.map = LotMap(lot.bounds, s.map)
@@ -273,7 +273,7 @@ def explore(
         if reason is None and ex.about_to_touch(est, m.v, m.steer):
             reason = "about to touch an obstacle"
         if reason is not None:
-            cmd = Command(0.0, m.steer, "replan")
+            cmd = ex.brake(est, m)
             if abs(m.v) <= s.sim.controller.standstill:
                 if len(ex.replans) > s.sim.max_replans:
                     return _explored(
@@ -303,9 +303,10 @@ def explore(
         poses = ex.car.step(cmd.v, cmd.steer)
         ex.world.walk(t, dt, _bodies(ex.vehicle, poses[-1:])[0])
         t += dt
-        if ex.world.hits(_bodies(ex.vehicle, poses), t):
+        touched = ex.world.hits(_bodies(ex.vehicle, poses), t)
+        if touched is not None:
             ex.record(t, est, cmd)
-            return _explored(ex, t, "collision", "the body touched an obstacle", None)
+            return _explored(ex, t, "collision", touched, None)
     return _explored(ex, t, "gave_up", f"out of time ({s.sim.time_limit_s:g} s)", None)
 
 

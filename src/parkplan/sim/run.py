@@ -10,14 +10,20 @@ The loop, at the car's control rate (:class:`~parkplan.sim.car.CarSettings`):
    ``replan_every_s`` timer, for a blocked path, or when the car stopped at the end out of the goal
    tolerance, the car stops, then :meth:`~parkplan.planning.planner.ParkingPlanner.replan` plans
    from its estimated pose (the target tree kept, the collision model rebuilt only when the
-   obstacles changed); at most ``max_replans`` times;
-4. the guard: when the body, half a second ahead at the present speed and steering, would come
-   within ``guard_margin`` of a known obstacle, the car stops and replans (an emergency brake);
+   obstacles changed); at most ``max_replans`` times. Where the planner's safety margin leaves
+   no way out of where the car stands (``invalid_start``), it plans from there with each of
+   ``fallback_margins`` in turn, and the guard keeps to that plan's margin;
+4. the guard: when the body, over the distance the car needs to stop (``guard_s`` of travel and
+   the braking distance) along the run it drives, would come within ``guard_margin`` of a known
+   obstacle, the car stops and replans (an emergency brake); every stop for a replan keeps
+   steering along the run until the car stands;
 5. a moving obstacle (:class:`Mover`) within ``wait_distance`` of the path ahead, now or within
    ``wait_horizon_s``, makes the car stop and wait;
 6. the tracking controller (:mod:`parkplan.sim.controller`) commands speed and steering, and the
-   car moves; a body that touches an obstacle (true world, movers included) ends the run as a
-   collision.
+   car moves; a body that touches an obstacle (true world, movers included) or reaches out of
+   the lot's bounds ends the run as a collision.
+
+``max_speed`` caps the speed of the plans the car drives (and the car), below the car's own limit.
 
 A run ends ``"parked"`` when the controller has finished the trajectory and the true pose is
 within the goal tolerance (``goal_tolerance_xy``, ``goal_tolerance_yaw``) of a parked pose,
@@ -30,19 +36,19 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
 import shapely
 
-from parkplan.checks import in_range, integer, non_negative, optional, positive, setting, validate
+from parkplan.checks import each, in_range, integer, non_negative, optional, positive, setting, validate
 from parkplan.geometry.vehicle import Vehicle
 from parkplan.planning.planner import ParkingPlanner, PlannerSettings
 from parkplan.sim.car import Car, CarSettings
 from parkplan.sim.controller import Command, ControllerSettings, Tracker
 from parkplan.sim.estimator import EstimatorSettings, PoseEstimate
-from parkplan.world.result import PlanResult
+from parkplan.world.result import PlanResult, Status
 from parkplan.world.scenario import Scenario
 
 #: The planner of a closed-loop run: a 5 cm safety margin for the tracking error, and plans that end
@@ -73,6 +79,8 @@ class SimSettings:
     margin: float = setting(0.0, in_range(0.0, 1.0))
     guard_s: float = setting(0.5, non_negative)
     guard_margin: float = setting(0.01, non_negative)
+    fallback_margins: tuple[float, ...] = setting((0.02, 0.0), each(in_range(0.0, 1.0)))
+    max_speed: float | None = setting(1.5, optional(positive))
 
     def __post_init__(self) -> None:
         validate(self, "sim.")
@@ -182,8 +190,10 @@ def _rngs(seed: int | np.random.Generator | None) -> tuple[np.random.Generator, 
 class _World:
     """The true obstacles (and movers) for the collision test of the car's motion."""
 
-    def __init__(self, obstacles: tuple[np.ndarray, ...], movers: tuple[Mover, ...]) -> None:
+    def __init__(self, obstacles: tuple[np.ndarray, ...], movers: tuple[Mover, ...],
+                 bounds: tuple[float, float, float, float] | None = None) -> None:  # fmt: skip
         self.obstacles = list(obstacles)
+        self.bounds = bounds
         self.movers = movers
         self.walked = [0.0] * len(movers)
         self.heading = [1.0] * len(movers)  # +1 on its way, -1 turned back
@@ -229,11 +239,23 @@ class _World:
             if self.blocked[k] > m.patience and self.heading[k] > 0:
                 self.heading[k] = -1.0
 
-    def hits(self, bodies: list[shapely.Polygon], t: float) -> bool:
+    def hits(self, bodies: list[shapely.Polygon], t: float) -> str | None:
+        """What the bodies touch (an obstacle, a mover, the lot's bounds), or None."""
         if len(self._tree.query(bodies, predicate="intersects")[0]):
-            return True
+            return "the body touched an obstacle"
         moving = [shapely.Polygon(p) for p in self.movers_at(t)]
-        return any(b.intersects(m) for b in bodies for m in moving)
+        if any(b.intersects(m) for b in bodies for m in moving):
+            return "the body touched a moving obstacle"
+        return "the body left the lot's bounds" if _outside(bodies, self.bounds) else None
+
+
+def _outside(bodies: list[shapely.Polygon], bounds: tuple[float, float, float, float] | None) -> bool:
+    """Does any body reach out of ``bounds`` (which are walls to the car)?"""
+    if bounds is None or not bodies:
+        return False
+    box = np.array([b.bounds for b in bodies])  # minx, miny, maxx, maxy of each
+    xmin, xmax, ymin, ymax = bounds
+    return bool(np.any((box[:, 0] < xmin) | (box[:, 2] > xmax) | (box[:, 1] < ymin) | (box[:, 3] > ymax)))
 
 
 def _bodies(vehicle: Vehicle, poses: np.ndarray, margin: float = 0.0) -> list[shapely.Polygon]:
@@ -254,9 +276,11 @@ class _Loop:
 
     def __init__(self, scenario: Scenario, s: SimSettings, seed, appearances, movers, car_start,
                  planner: bool = True) -> None:  # fmt: skip
+        if s.max_speed is not None and s.max_speed < scenario.vehicle.max_speed:
+            scenario = replace(scenario, vehicle=replace(scenario.vehicle, max_speed=s.max_speed))
         self.sc, self.s, self.vehicle = scenario, s, scenario.vehicle
         self.car_rng, self.plan_rng = _rngs(seed)
-        self.world = _World(scenario.obstacles, tuple(movers))
+        self.world = _World(scenario.obstacles, tuple(movers), scenario.bounds)
         self.known = list(scenario.obstacles)
         self.appearances = sorted(appearances, key=lambda a: a.t)
         self.planner = ParkingPlanner(scenario, s.planner) if planner else None
@@ -270,6 +294,7 @@ class _Loop:
         self.log: dict[str, list] = {"t": [], "states": [], "estimates": [], "commands": [], "phases": []}
         self.waits = 0.0
         self._guard_tree, self._guard_n = None, -1
+        self.plan_margin = s.planner.safety_margin
 
     def plan(self, t: float, reason: str, pose: np.ndarray | None) -> PlanResult:
         t0 = time.perf_counter()
@@ -278,6 +303,7 @@ class _Loop:
         else:
             result = self.planner.replan(pose, self.known_obstacles(), seed=self.plan_rng)
         start = self.planner.scenario.start
+        result = self._closer(result, start)
         self.replans.append(
             Replan(
                 t,
@@ -293,6 +319,21 @@ class _Loop:
             self.tracker = Tracker(result.trajectory, self.vehicle, self.s.controller, self.s.car.speed_lag_s)
         else:
             self.tracker = None
+        return result
+
+    def _closer(self, result: PlanResult, start: np.ndarray) -> PlanResult:
+        """Where the safety margin leaves the car no way out of where it stands
+        (``invalid_start``: a start tight against a wall or a car, or a stop close to one), plan
+        from there with each smaller ``fallback_margins`` in turn; the planner that keeps the
+        full margin stays the one the run replans with."""
+        self.plan_margin = self.s.planner.safety_margin
+        for margin in self.s.fallback_margins:
+            if result.status is not Status.INVALID_START or margin >= self.s.planner.safety_margin:
+                continue
+            self.plan_margin = margin
+            known = tuple(self.known_obstacles())
+            here = replace(self.sc, start=np.asarray(start, dtype=float), obstacles=known)
+            result = ParkingPlanner(here, replace(self.s.planner, safety_margin=margin)).plan(self.plan_rng)
         return result
 
     def known_obstacles(self) -> list[np.ndarray]:
@@ -324,15 +365,38 @@ class _Loop:
         return _blocked(self.vehicle, near, polys, 0.3)
 
     def about_to_touch(self, est: np.ndarray, v: float, steer: float) -> bool:
-        """The guard: would the body, where the car will be after ``guard_s`` at this speed and
-        steering (from its estimate), come within ``guard_margin`` of a known obstacle?"""
+        """The guard (module docstring): would the body come within ``guard_margin`` of a known
+        obstacle before the car could stand, were it to brake now?
+
+        While it drives a run, the car is predicted along the run ahead (its present errors kept,
+        :meth:`~parkplan.sim.controller.Tracker.path_ahead`) for the distance it needs to stop:
+        ``guard_s`` of travel plus the braking distance at the acceleration limit. Otherwise, on
+        the arc of its present steering for ``guard_s``.
+        """
         if abs(v) < 1e-3 or self.s.guard_s <= 0:
             return False
         known = self.known_obstacles()
-        if not known:
-            return False
         if self._guard_tree is None or self._guard_n != len(known):
             self._guard_tree, self._guard_n = shapely.STRtree([shapely.Polygon(p) for p in known]), len(known)
+        reach = abs(v) * (self.s.guard_s + self.s.car.speed_lag_s) + v * v / (2.0 * self.vehicle.max_accel)
+        ahead = self.tracker.path_ahead(est, reach) if self.tracker is not None else None
+        if ahead is not None:
+            picks = np.unique(np.append(np.arange(0, len(ahead), 2), len(ahead) - 1))
+            # a plan made with a smaller margin (fallback_margins) is guarded within that margin
+            bodies = _bodies(self.vehicle, ahead[picks], min(self.s.guard_margin, self.plan_margin))
+            hit = bool(len(self._guard_tree.query(bodies, predicate="intersects")[0]))
+            if hit or _outside(bodies, self.sc.bounds):
+                return True
+        # and where the wheels are now: the run's steering may be out of their reach (full lock)
+        return self._touch_on_arc(est, v, steer)
+
+    def brake(self, est: np.ndarray, m) -> Command:
+        """Stop for a replan, steering along the run until the car stands."""
+        if self.tracker is None:
+            return Command(0.0, m.steer, "replan")
+        return self.tracker.brake(est, m.v, m.steer, "replan")
+
+    def _touch_on_arc(self, est: np.ndarray, v: float, steer: float) -> bool:
         ds = v * self.s.guard_s
         kappa = math.tan(steer) / self.vehicle.wheelbase
         x, y, yaw = est
@@ -343,7 +407,8 @@ class _Loop:
             ahead = np.array([x + (math.sin(yaw + turn) - math.sin(yaw)) / kappa,
                               y - (math.cos(yaw + turn) - math.cos(yaw)) / kappa, yaw + turn])  # fmt: skip
         body = shapely.Polygon(self.vehicle.footprint(ahead, self.s.guard_margin))
-        return bool(len(self._guard_tree.query(body, predicate="intersects")))
+        hit = bool(len(self._guard_tree.query(body, predicate="intersects")))
+        return hit or _outside([body], self.sc.bounds)
 
     def off_track(self) -> str | None:
         tr, s = self.tracker, self.s
@@ -407,7 +472,7 @@ def simulate(
             reason = "timer"
         if reason is not None:
             loop.pending = reason
-            cmd = Command(0.0, m.steer, "replan")
+            cmd = loop.brake(est, m)
             if abs(m.v) <= s.controller.standstill:
                 if len(loop.replans) > s.max_replans:
                     return _finish(
@@ -432,9 +497,10 @@ def simulate(
         poses = loop.car.step(cmd.v, cmd.steer)
         loop.world.walk(t, dt, shapely.Polygon(loop.vehicle.footprint(poses[-1])))
         t += dt
-        if loop.world.hits(_bodies(loop.vehicle, poses), t):
+        touched = loop.world.hits(_bodies(loop.vehicle, poses), t)
+        if touched is not None:
             loop.record(t, est, cmd)
-            return _finish(loop, t, "collision", "the body touched an obstacle", None)
+            return _finish(loop, t, "collision", touched, None)
     return _finish(loop, t, "gave_up", f"out of time ({s.time_limit_s:g} s)", None)
 
 
