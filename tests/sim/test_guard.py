@@ -93,3 +93,12 @@ def test_generated_lots_that_used_to_fail_park_cleanly(kind, index, noise):
     run = simulate(sc, SimSettings(car=CarSettings().scaled(noise)), seed=index)
     assert run.outcome == "parked", run.reason
     assert run.verified, run.violations[:3]
+
+
+def test_fallback_margins_are_checked_item_by_item():
+    with pytest.raises(ValueError, match=r"sim.fallback_margins: item 1 must lie in \[0, 1\]"):
+        SimSettings(fallback_margins=(0.02, -1.0))
+    with pytest.raises(ValueError, match="sim.fallback_margins: must be a tuple"):
+        SimSettings(fallback_margins=0.02)
+    with pytest.raises(ValueError, match="sim.max_speed: must be None or positive"):
+        SimSettings(max_speed=0.0)
