@@ -50,13 +50,12 @@ def request(
         return err.code, json.loads(err.read())
 
 
-@pytest.fixture(scope="session")
-def server():
-    """The base URL of a server started for the tests (two planner processes)."""
+def start_server(workers: int = 2) -> tuple[subprocess.Popen, str]:
+    """``parkplan serve`` on a free port, once it answers: the process and its base URL."""
     port = free_port()
     exe = Path(sys.executable).with_name("parkplan")
     proc = subprocess.Popen(
-        [str(exe), "serve", "--port", str(port), "--workers", "2"],
+        [str(exe), "serve", "--port", str(port), "--workers", str(workers)],
         stdout=subprocess.PIPE,
         stderr=subprocess.STDOUT,
         env=dict(os.environ),
@@ -68,12 +67,17 @@ def server():
             pytest.fail(f"parkplan serve exited: {proc.stdout.read().decode()}")
         try:
             if request(url + "health")[0] == 200:
-                break
+                return proc, url
         except (urllib.error.URLError, ConnectionError):
             time.sleep(0.2)
-    else:
-        proc.kill()
-        pytest.fail("parkplan serve did not answer within 120 s")
+    proc.kill()
+    pytest.fail("parkplan serve did not answer within 120 s")
+
+
+@pytest.fixture(scope="session")
+def server():
+    """The base URL of a server started for the tests (two planner processes)."""
+    proc, url = start_server(2)
     yield url
     proc.terminate()
     try:

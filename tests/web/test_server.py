@@ -1,11 +1,16 @@
-"""``parkplan serve`` over real HTTP: plans, clear errors with their status codes, body limits."""
+"""``parkplan serve`` over real HTTP: plans, clear errors with their status codes, body limits, and
+planner processes that do not outlive the server."""
 
 from __future__ import annotations
 
 import json
+import time
 from concurrent.futures import ThreadPoolExecutor
+from pathlib import Path
 
-from tests.web.conftest import request
+import pytest
+
+from tests.web.conftest import request, start_server
 
 
 def test_page_and_lots(server):
@@ -89,3 +94,38 @@ def test_concurrent_requests_all_answered(server):
         answers = list(ex.map(lambda b: request(server + "plan", b), bodies))
     assert [s for s, _ in answers].count(200) == 11 and answers[5][0] == 400
     assert all(doc["stats"]["verified"] for s, doc in answers if s == 200)
+
+
+def _children(pid: int) -> list[int]:
+    """Processes whose parent is ``pid`` (Linux /proc)."""
+    out = []
+    for stat in Path("/proc").glob("[0-9]*/stat"):
+        try:
+            fields = stat.read_text().rsplit(")", 1)[1].split()
+        except OSError:
+            continue
+        if int(fields[1]) == pid:
+            out.append(int(stat.parent.name))
+    return out
+
+
+@pytest.mark.skipif(not Path("/proc/self/stat").exists(), reason="reads processes from Linux's /proc")
+@pytest.mark.parametrize("stop", ["terminate", "kill"])
+def test_planner_processes_leave_with_the_server(stop):
+    proc, _ = start_server(1)
+    workers = _children(proc.pid)
+    assert workers, "the server has no planner process"
+    getattr(proc, stop)()
+    proc.wait(10)
+    deadline = time.monotonic() + 10
+    while time.monotonic() < deadline and any(Path(f"/proc/{w}").exists() for w in workers):
+        time.sleep(0.1)
+    left = [w for w in workers if Path(f"/proc/{w}/stat").exists() and "Z" not in _state(w)]
+    assert not left, f"planner processes {left} outlived the server ({stop})"
+
+
+def _state(pid: int) -> str:
+    try:
+        return Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
+    except OSError:
+        return "gone"

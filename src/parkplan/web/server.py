@@ -69,6 +69,21 @@ def _warm() -> None:
     warm_up()
 
 
+def _start_worker(server_pid: int) -> None:
+    """A planner process's start: it leaves when the server does, however the server ended (a
+    SIGTERM or SIGKILL to the server alone left its workers waiting forever), then warms up."""
+    import threading
+    import time
+
+    def watch() -> None:
+        while os.getppid() == server_pid:
+            time.sleep(0.5)
+        os._exit(0)
+
+    threading.Thread(target=watch, name="parkplan-server-watch", daemon=True).start()
+    _warm()
+
+
 class _Planners:
     """The worker pool, rebuilt if a worker dies (a plan that crashed its process)."""
 
@@ -78,9 +93,12 @@ class _Planners:
         self.pending = 0
 
     def start(self) -> None:
-        self.pool = ProcessPoolExecutor(self.workers, initializer=_warm)
+        self.pool = self._pool()
         for f in [self.pool.submit(_warm) for _ in range(self.workers)]:
             f.result()
+
+    def _pool(self) -> ProcessPoolExecutor:
+        return ProcessPoolExecutor(self.workers, initializer=_start_worker, initargs=(os.getpid(),))
 
     def stop(self) -> None:
         if self.pool is not None:
@@ -97,7 +115,7 @@ class _Planners:
             return 504, {"error": f"plan: no answer within {s.request_timeout_s:g} s"}
         except BrokenProcessPool:
             if self.pool is pool:  # the first request to see it rebuilds the pool
-                self.pool = ProcessPoolExecutor(self.workers, initializer=_warm)
+                self.pool = self._pool()
             return 503, {"error": "plan: the planner process stopped while planning this request; try again"}
 
 
