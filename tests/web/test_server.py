@@ -129,3 +129,20 @@ def _state(pid: int) -> str:
         return Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
     except OSError:
         return "gone"
+
+
+@pytest.mark.skipif(not Path("/proc/self/stat").exists(), reason="reads processes from Linux's /proc")
+def test_a_planner_process_told_to_stop_stops():
+    import os
+    import signal
+
+    proc, _ = start_server(1)
+    try:
+        (worker,) = _children(proc.pid)
+        os.kill(worker, signal.SIGTERM)
+        deadline = time.monotonic() + 10
+        while time.monotonic() < deadline and _state(worker) not in ("gone", "Z"):
+            time.sleep(0.1)
+        assert _state(worker) in ("gone", "Z"), "a planner process ignored SIGTERM"
+    finally:
+        proc.kill()

@@ -71,9 +71,15 @@ def _warm() -> None:
 
 def _start_worker(server_pid: int) -> None:
     """A planner process's start: it leaves when the server does, however the server ended (a
-    SIGTERM or SIGKILL to the server alone left its workers waiting forever), then warms up."""
+    SIGKILL to the server alone left its workers waiting forever), and a SIGTERM of its own ends
+    it; then it warms up."""
+    import signal
     import threading
     import time
+
+    # forked from uvicorn, the process would keep its handlers, which swallow SIGTERM here
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the server's to handle
 
     def watch() -> None:
         while os.getppid() == server_pid:
