@@ -303,7 +303,7 @@ class _Loop:
         else:
             result = self.planner.replan(pose, self.known_obstacles(), seed=self.plan_rng)
         start = self.planner.scenario.start
-        result = self._closer(result, start)
+        result = self._with_fallback_margins(result, start)
         self.replans.append(
             Replan(
                 t,
@@ -321,7 +321,7 @@ class _Loop:
             self.tracker = None
         return result
 
-    def _closer(self, result: PlanResult, start: np.ndarray) -> PlanResult:
+    def _with_fallback_margins(self, result: PlanResult, start: np.ndarray) -> PlanResult:
         """Where the safety margin leaves the car no way out of where it stands
         (``invalid_start``: a start tight against a wall or a car, or a stop close to one), plan
         from there with each smaller ``fallback_margins`` in turn; the planner that keeps the
@@ -370,8 +370,9 @@ class _Loop:
 
         While it drives a run, the car is predicted along the run ahead (its present errors kept,
         :meth:`~parkplan.sim.controller.Tracker.path_ahead`) for the distance it needs to stop:
-        ``guard_s`` of travel plus the braking distance at the acceleration limit. Otherwise, on
-        the arc of its present steering for ``guard_s``.
+        ``guard_s`` of travel plus the braking distance at the acceleration limit. Always also
+        on the arc of its present steering for ``guard_s`` (all there is while it does not drive a
+        run).
         """
         if abs(v) < 1e-3 or self.s.guard_s <= 0:
             return False
