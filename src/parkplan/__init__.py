@@ -36,6 +36,7 @@ from parkplan.planning.cusp_repair import RepairSettings
 from parkplan.planning.planner import ParkingPlanner, PlannerSettings, PlannerStats, plan, warm_up
 from parkplan.planning.region import RegionSettings
 from parkplan.planning.shortcut import ShortcutSettings
+from parkplan.planning.slot_exit import ExitSettings
 from parkplan.planning.smoothing import SmoothingSettings
 from parkplan.planning.target_tree import TargetTree, TreeSettings
 from parkplan.trajectory.stage import TrajectorySettings, make_trajectory, trajectory_of
@@ -67,6 +68,7 @@ __all__ = [
     "TPCAP_VEHICLE",
     "ClassifySettings",
     "CostSettings",
+    "ExitSettings",
     "HybridAStarSettings",
     "LotRanges",
     "ParkingPlanner",

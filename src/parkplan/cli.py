@@ -414,12 +414,17 @@ def _summary(scenario: Scenario, result, check, load_s: float | None = None) -> 
         hint = " (the first run after installing compiles them)" if load_s > SLOW_LOAD_S else ""
         click.echo(f"           and before it {1e3 * load_s:.0f} ms, once per process, to load the "
                    f"kernels{hint}")
+    if st.exit_moves is not None:  # planning.slot_exit
+        use = "the path ends with it" if st.exit_used else "the path does not use it"
+        click.echo(f"exit       a driver's exit from the slot in {st.exit_moves} moves, found in "
+                   f"{1e3 * st.exit_time_s:.0f} ms (of the target tree's time); {use}")
     if result.path is not None:
         p = result.path
         parts = f"{int((p.source == SOURCE_RRT).sum())} RRT"
         if not point:
             cut, tree = int((p.source == SOURCE_SHORTCUT).sum()), int((p.source == SOURCE_TREE).sum())
-            parts += (f" + {cut} shortcut" if cut else "") + f" + {tree} target tree"
+            goal_side = "driver's exit" if st.exit_used else "target tree"
+            parts += (f" + {cut} shortcut" if cut else "") + f" + {tree} {goal_side}"
         click.echo(f"path       {p.length:.2f} m, {p.n_steps} steps ({parts}), {p.cusps_text}, "
                    f"max steering change {p.max_steer_change:.3f} rad")
         if st.shortcut_from is not None or st.shortcut_tightened:
@@ -458,7 +463,8 @@ def _shortcut_text(st) -> str:
     done = []
     if st.shortcut_from is not None:
         where = "the start" if st.shortcut_from == 0 else f"pose {st.shortcut_from}"
-        done.append(f"from {where} into the target tree")
+        into = "the driver's exit" if st.exit_used else "the target tree"
+        done.append(f"from {where} into {into}")
     if st.shortcut_tightened:
         done.append(f"{st.shortcut_tightened} stretch{'es' if st.shortcut_tightened > 1 else ''} tightened")
     return "; ".join(done) + f" (path cost {st.path_cost:.0f}, {1e3 * st.shortcut_time_s:.1f} ms)"

@@ -85,7 +85,7 @@ def test_the_ranked_cost_is_the_cost_of_the_path_it_gives(name) -> None:
     v, s, cost = planner.local.vehicle, ShortcutSettings(), CostSettings()
     found = shortcut.search(path, path.n_steps, planner.entries, (planner.checker.model,), v, s, cost)
     assert found is not None and found.cost < path_cost(path, v, cost)
-    new = shortcut.apply(path, found, planner.packed, v)
+    new = shortcut.apply(path, found, planner.entries, v)
     assert path_cost(new, v, cost) == pytest.approx(found.cost, rel=1e-9)
     check = verify_result(planner.local, _result_like(planner, new))
     assert check.ok, check.violations

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -10,6 +11,7 @@ import pytest
 from parkplan.evaluation.tpcap_eval import draw_grid, evaluate_case, plan_case, single_move_length, table
 from parkplan.geometry.collision import CollisionChecker
 from parkplan.planning.planner import ParkingPlanner, PlannerSettings
+from parkplan.planning.slot_exit import ExitSettings
 from parkplan.verify import verify_result
 from parkplan.world.frames import mirror, move
 from parkplan.world.result import Status
@@ -27,8 +29,8 @@ def _case(name: str, steer_deg: float = WIDE):
     return tpcap_scenario(path, max_steer_deg=steer_deg)
 
 
-def _plans(scenario, seed: int = 0):
-    planner = ParkingPlanner(scenario, EARLY)
+def _plans(scenario, seed: int = 0, settings: PlannerSettings = EARLY):
+    planner = ParkingPlanner(scenario, settings)
     r = planner.plan_local(seed)
     frame_check = verify_result(planner.local, r) if r.path is not None else None
     return planner, r, frame_check
@@ -104,15 +106,20 @@ def test_far_case_plans_exactly_as_at_the_origin() -> None:
 
 
 def test_very_narrow_parallel_slot() -> None:
-    """Case 7: 5.19 m, far below the single-move length at either limit. At 0.75 rad the search finds
-    a way out (many short back-and-forth moves); at 30 deg the poses reachable from the parked pose
-    never leave the slot, so the target tree is empty."""
+    """Case 7: 5.19 m, far below the single-move length at either limit. At 0.75 rad the driver's
+    exit leaves in a few dozen moves, and without it the tree's search finds a way out of many
+    more, shorter ones; at 30 deg the poses reachable from the parked pose never leave the slot,
+    so the target tree is empty."""
     wide = _case("Case7")
     assert single_move_length(wide) > 6.0
     planner, r, check = _plans(wide)
-    assert planner.stats.target_strategy.startswith("search-")
     assert r.success and check.ok, check.violations
-    _tree_is_free(planner)
+    assert r.stats.exit_used and r.path.cusps <= planner.stats.exit_moves + 3 <= 30
+    searched, r, check = _plans(wide, settings=replace(EARLY, exit=ExitSettings(enabled=False)))
+    assert searched.stats.target_strategy.startswith("search-")
+    assert r.success and check.ok, check.violations
+    assert r.path.cusps > 60  # the search's lines: moves of whole 0.1 m motions
+    _tree_is_free(searched)
     narrow = ParkingPlanner(_case("Case7", 30.0), EARLY)
     assert narrow.plan(0).status is Status.EMPTY_TARGET_TREE
 

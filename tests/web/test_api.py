@@ -80,3 +80,19 @@ def test_time_limit_is_capped_by_the_server(scenario):
     with pytest.raises(RequestError, match="time_limit_s: at most 5 on this server"):
         parse_request(json.dumps({"scenario": scenario, "time_limit_s": 9}), max_time_limit_s=5)
     assert PlanOptions().time_limit_s == 2.0
+
+
+def test_a_drag_in_the_same_lot_keeps_its_planner(scenario):
+    from parkplan.web import api
+
+    api._PREPARED.clear()
+    moved = json.loads(json.dumps(scenario))
+    moved["start"]["x"] = moved["start"]["x"] + 0.5
+    first = handle(json.dumps({"scenario": scenario, "stop": "early", "trees": False}).encode())[1]
+    kept = handle(json.dumps({"scenario": moved, "stop": "early", "trees": False}).encode())[1]
+    assert first["stats"]["prepared_again"] is True and kept["stats"]["prepared_again"] is False
+    assert kept["stats"]["verified"] and kept["stats"]["total_time_s"] >= kept["stats"]["prepare_time_s"]
+    api._PREPARED.clear()
+    fresh = handle(json.dumps({"scenario": moved, "stop": "early", "trees": False}).encode())[1]
+    assert fresh["stats"]["prepared_again"] is True
+    assert fresh["poses"] == kept["poses"]  # the same plan either way

@@ -54,6 +54,16 @@ nodes that are only that near a connection candidate.
 Beyond the paper, for the model-based method only: where the smoothed RRT part still shuffles
 (short runs forward and back), :mod:`parkplan.planning.cusp_repair` gives the smoother's cusp pass
 a Hybrid A* route to follow (``settings.repair``); it never runs on the three built-in lots.
+
+Beyond the paper, for the model-based method only: where the target tree needed a multi-move
+fallback or has no complete line (a tight slot), :mod:`parkplan.planning.slot_exit` searches for a
+driver's exit, few moves each as long as the space allows (``settings.exit``). After smoothing, a
+Reeds-Shepp word from the path into the exit replaces the path's end where that trajectory is the
+quicker to drive; where the tree has no complete line, the Reeds-Shepp expansions may end in it
+too; where the tree has no line at all, one word from the start is tried first and then the RRT is
+drawn towards the exit's outer end, joined only by those exact expansions. In a parallel slot the
+tree's own search (:func:`~parkplan.planning.target_tree.tree_by_search`) is built only where no
+exit is found.
 """
 
 from __future__ import annotations
@@ -92,6 +102,7 @@ from parkplan.planning.cusp_repair import RepairReport, RepairSettings
 from parkplan.planning.region import RegionSettings, SamplingRegion, sampling_region
 from parkplan.planning.rrt import Draws, GrowthParams, RRTArrays, grow
 from parkplan.planning.shortcut import ShortcutSettings
+from parkplan.planning.slot_exit import ExitLine, ExitSettings, exit_model, find_exit, still_free
 from parkplan.planning.smoothing import SmoothingSettings, smooth
 from parkplan.planning.target_tree import TargetTree, TreeSettings, build_tree, handover, point_tree
 from parkplan.trajectory.stage import Arrival, TrajectorySettings, check_trajectory_limits, timed_trajectory
@@ -105,7 +116,7 @@ METHODS = ("model", "rrt")
 STOP_RULES = ("paper", "early", "anytime")
 #: The figures of the connection whose path a plan returns (copied from the cheapest, anytime).
 _CONNECTION_FIGURES = ("track_motions", "connected_line", "connected_index", "repair", "shortcut_from",
-                       "shortcut_tightened")
+                       "exit_used", "shortcut_tightened")
 
 
 @dataclass(frozen=True)
@@ -155,6 +166,9 @@ class PlannerSettings:
     shortcut : ShortcutSettings
         Reeds-Shepp shortcuts into the target tree after smoothing (model-based method;
         :mod:`parkplan.planning.shortcut`).
+    exit : ExitSettings
+        The driver's exit from a tight slot, offered to the shortcuts (model-based method;
+        :mod:`parkplan.planning.slot_exit`).
     cost : CostSettings
         The path cost that ranks shortcuts (:mod:`parkplan.planning.cost`).
     trajectory : TrajectorySettings
@@ -188,6 +202,7 @@ class PlannerSettings:
     region: RegionSettings = setting(rule=instance_of(RegionSettings), factory=RegionSettings)
     repair: RepairSettings = setting(rule=instance_of(RepairSettings), factory=RepairSettings)
     shortcut: ShortcutSettings = setting(rule=instance_of(ShortcutSettings), factory=ShortcutSettings)
+    exit: ExitSettings = setting(rule=instance_of(ExitSettings), factory=ExitSettings)
     cost: CostSettings = setting(rule=instance_of(CostSettings), factory=CostSettings)
     trajectory: TrajectorySettings = setting(rule=instance_of(TrajectorySettings), factory=TrajectorySettings)
 
@@ -222,7 +237,8 @@ class PlannerStats(PlanStats):
     track_motions : int
         Motions of a tracking join (0: a rigid connection).
     connected_line, connected_index : int or None
-        The target line joined and the pose its rest starts from.
+        The target line joined and the pose its rest starts from (line ``-1 - k``: the driver's
+        exit ``k``, joined by a Reeds-Shepp word).
     repair : RepairReport or None
         What the cusp repair did, where it ran; ``repair_time_s`` its time (in ``smooth_time_s``).
     shortcut_from : int or None
@@ -234,6 +250,10 @@ class PlannerStats(PlanStats):
         The returned path's cost (:mod:`parkplan.planning.cost`).
     connections : int
         Connections whose paths were built and compared (``stop="anytime"``; 0 otherwise).
+    exit_moves : int or None
+        Moves of the driver's exit (:mod:`parkplan.planning.slot_exit`) inside the slot, where one
+        was found; ``exit_time_s`` the search's time (in ``tree_time_s``); ``exit_used``: the
+        path ends with it.
     """
 
     stop: str = "paper"
@@ -256,6 +276,9 @@ class PlannerStats(PlanStats):
     connections: int = 0
     shortcut_time_s: float = 0.0
     path_cost: float | None = None
+    exit_moves: int | None = None
+    exit_time_s: float = 0.0
+    exit_used: bool = False
 
     def to_dict(self) -> dict:
         """The plan file's ``stats``: the slot's and the repair's figures flattened (``slot_class``,
@@ -357,15 +380,41 @@ class ParkingPlanner:
         rejoined = self._rejoin(started)
         return rejoined if rejoined is not None else self._plan(seed, started)
 
+    def move_start(self, start: np.ndarray) -> None:
+        """Start from ``start`` (scenario frame) in the unchanged world: the collision model, the
+        target tree and the driver's exit are kept, and :meth:`plan` then gives the plan that a
+        planner prepared for the scenario with this start would (the same seed, the same path).
+        ``stats.prepare_time_s`` becomes this update's time.
+
+        Examples
+        --------
+        >>> from parkplan.world.lots import echelon_lot
+        >>> planner = ParkingPlanner(echelon_lot())
+        >>> planner.move_start(echelon_lot().start + [0.5, 0.0, 0.0])
+        >>> planner.plan(0).status.value
+        'success'
+        """
+        started = time.perf_counter()
+        scenario = self.scenario.with_start(start)
+        self.stats = replace(self.stats, prepare_time_s=0.0)
+        with self.stats.timed("prepare_time_s"), budget.until(started + self.settings.time_limit_s):
+            if self.target is None:  # the last start was refused before the tree was built
+                self._prepare(scenario, self.checker)
+            else:
+                self._move_start(scenario)
+
     def _move_start(self, scenario: Scenario) -> None:
-        """The new start of :meth:`replan` in an unchanged world: only what depends on the start."""
+        """The new start of :meth:`replan` in an unchanged world: only what depends on the start,
+        checked as :meth:`_prepare` checks it."""
         self.scenario = scenario
         self.local = self.local.with_start(poses_to(self.frame, scenario.start)[0])
         if not self.region.is_bounds:  # a region drawn around start and goal moves with the start
             self.region = sampling_region(scenario, self.local, self.settings.region)
-        start_ok = self.checker.pose_free(self.local.start)[0] and self._inside(self.local.start[None])
-        if not start_ok:
+        start = self.local.start[None]
+        if not (self.checker.pose_free(start)[0] and self._inside(start)):
             self.invalid = (Status.INVALID_START, "the start pose is in collision or outside the bounds")
+        elif not self._parked_at_start() and not self._can_move(start):
+            self.invalid = (Status.INVALID_START, "the start is boxed in: no motion from it is free")
         elif self.invalid is not None and self.invalid[0] is Status.INVALID_START:
             self.invalid = None  # the tree was built (or the start was the only problem)
 
@@ -373,26 +422,34 @@ class ParkingPlanner:
         """A replan's quick answer: one Reeds-Shepp word from the start into the target tree, then
         that line's rest (the analytic expansion of :func:`parkplan.planning.shortcut.expand`); none
         if no word is free, or the method or settings do not use the target tree's words."""
-        s, v = self.settings, self.local.vehicle
+        s = self.settings
         if self.invalid is not None or s.method != "model" or not s.shortcut.enabled or s.stop == "anytime":
             return None
         if self._parked_at_start():
             return None
+        found = self._one_word(started, "rejoined the target tree by one Reeds-Shepp word (replan)")
+        if found is None:
+            return None
+        result = self.to_world(found)
+        result.stats.finish()
+        return result
+
+    def _one_word(self, started: float, reason: str) -> PlanResult | None:
+        """A plan of one Reeds-Shepp word from the start to an entry (of the target tree or the
+        driver's exit) and that entry's way in (goal frame); None if no word is free."""
+        s, v = self.settings, self.local.vehicle
         start = self.local.start
         found = shortcut.expand(start[None], self.entries, self._margins(), v, s.shortcut, s.cost)
         if found is None:
             return None
         stats = replace(self.stats, started=started, rrt_steps=0, tree_nodes=1)
         none_i, none_f = np.zeros(0, dtype=np.int64), np.zeros(0)
-        path = shortcut.apply(Path(start[None].copy(), none_i, none_f, none_i), found[1], self.packed, v)
-        stats.shortcut_from = 0
+        path = shortcut.apply(Path(start[None].copy(), none_i, none_f, none_i), found[1], self.entries, v)
+        stats.shortcut_from, stats.exit_used = 0, bool(self.entries.line[found[1].entry] < 0)
         stats.path_cost = path_cost(path, v, s.cost)
-        stats.stop_reason = "rejoined the target tree by one Reeds-Shepp word (replan)"
+        stats.stop_reason = reason
         search = SearchTree(start[None].copy(), np.array([-1], dtype=np.int64))
-        result = PlanResult(Status.SUCCESS, path, stats, search, self.target, None, self._timed(path, stats))
-        result = self.to_world(result)
-        result.stats.finish()
-        return result
+        return PlanResult(Status.SUCCESS, path, stats, search, self.target, None, self._timed(path, stats))
 
     def _prepare(self, scenario: Scenario, checker: CollisionChecker | None,
                  reuse: TargetTree | None = None) -> None:  # fmt: skip
@@ -411,6 +468,9 @@ class ParkingPlanner:
         )  # fmt: skip
         self.invalid: tuple[Status, str] | None = None
         self.target: TargetTree | None = None
+        if reuse is None:
+            self.exit: ExitLine | None = None
+            self._exit_searched = False
         self.target_world: TargetTree | None = None
         self.stats.slot = self.slot
         self.stats.region_area_m2 = self.region.area
@@ -456,20 +516,68 @@ class ParkingPlanner:
         if reuse is not None:
             tree = _cut_tree(reuse, self.checker)
         elif self.slot is not None:
-            model = self.checker.model
-            tree = build_tree(self.slot.kind, model, v, parked, s.tree, exits=self.slot.exits, shuffle=True)
+            tree = self._built_tree(parked)
         self.target = tree or point_tree(self.local.goal)
         self.target_world = _tree_to_frame(self.target, self.frame)
         st = self.stats
         st.target_lines, st.target_nodes = len(self.target.lines), self.target.n_nodes
         st.target_lines_dropped, st.target_strategy = self.target.dropped, self.target.strategy
-        if self.target.n_nodes == 0:
+        self.packed, self.lure = None, False
+        if self.target.n_nodes > 0:
+            self.packed = handover(self.target.packed(), v, s.tree.handover_gap)
+        self.entries = self.tree_entries = shortcut.entries(self.packed, v.step, v, s.cost)
+        if not self._exit_searched or reuse is not None:
+            self.exit = self._driver_exit(self.target, parked, reuse)
+        if self.exit is not None:
+            none = shortcut.entries(None, v.step, v, s.cost)
+            self.exit_entries = shortcut.with_exit(none, self.exit, v, s.cost)
+            if not any(line.complete for line in self.target.lines):  # the expansions may end in it too
+                self.entries = shortcut.with_exit(self.entries, self.exit, v, s.cost)
+            st.exit_moves = self.exit.moves
+        if self.packed is None and self.exit is not None and s.shortcut.enabled:
+            # No line, but a driver's exit: the RRT is drawn towards the exit's outer end (a point it
+            # cannot join, the tolerance being nil); only the Reeds-Shepp expansions join, exactly.
+            self.packed, self.lure = point_tree(self.exit.path.poses[0]).packed(), True
+        if self.packed is None:
             reason = "no drive-out line of the target tree is collision-free"
             self.invalid = (Status.EMPTY_TARGET_TREE, reason)
         else:
-            self.packed = handover(self.target.packed(), v, s.tree.handover_gap)
             self.motions = motions(v, s.steer_resolution)
-            self.entries = shortcut.entries(self.packed, self.motions.step, v, s.cost)
+
+    def _built_tree(self, parked: np.ndarray) -> TargetTree:
+        """The slot's target tree. In a parallel slot where the one-move strategy and the shuffle
+        give no complete line, the driver's exit first, and only where there is none the tree's
+        search too (perpendicular, echelon and open searches also find turns and escapes away
+        from the slot, which the exit does not look for)."""
+        s, v, kind = self.settings, self.local.vehicle, self.slot.kind
+        model = self.checker.model
+        if kind != "parallel":
+            return build_tree(kind, model, v, parked, s.tree, exits=self.slot.exits, shuffle=True)
+        # A parallel tree's search leaves the slot as the exit does, in whole 0.1 m motions.
+        tree = build_tree(kind, model, v, parked, s.tree, exits=self.slot.exits, shuffle=True, search=False)
+        if any(line.complete for line in tree.lines):
+            return tree
+        self.exit = self._driver_exit(tree, parked, None)
+        if self.exit is not None:
+            return tree
+        return build_tree(kind, model, v, parked, s.tree, exits=self.slot.exits, shuffle=True)
+
+    def _driver_exit(self, tree: TargetTree, parked: np.ndarray, reuse: TargetTree | None) -> ExitLine | None:
+        """A driver's exit from the first parked pose (:mod:`parkplan.planning.slot_exit`), where
+        the slot's target ``tree`` needed a multi-move fallback or has no complete line; else None.
+        A replan keeps the last exit while its motions are still free."""
+        s, v = self.settings, self.local.vehicle
+        tight = tree.strategy != "single" or not any(line.complete for line in tree.lines)
+        slot = self.slot is not None and self.slot.kind != "open"  # an open goal has no slot to leave
+        if not slot or s.method != "model" or not s.exit.enabled or not tight:
+            return None
+        self._exit_searched = True
+        with self.stats.timed("exit_time_s"):
+            model = exit_model(self.local, s.safety_margin, s.exit)
+            old = getattr(self, "exit", None)
+            if reuse is not None and old is not None and still_free(old, model, v):
+                return old
+            return find_exit(model, v, np.asarray(parked)[0], s.exit)
 
     def plan(self, seed: int | np.random.Generator | None = None) -> PlanResult:
         """Grow the RRT, join it to the target tree and smooth it (Algorithm 5).
@@ -508,6 +616,11 @@ class ParkingPlanner:
         if self.invalid is not None:
             stats.stop_reason = self.invalid[1]
             return PlanResult(self.invalid[0], None, stats, target_tree=self.target)
+        if self.lure:
+            found = self._one_word(started, "one Reeds-Shepp word into the driver's exit (the target tree "
+                                            "has no line)")  # fmt: skip
+            if found is not None:
+                return found
         return self._search(rng, stats)
 
     def _parked_at_start(self) -> bool:
@@ -586,12 +699,37 @@ class ParkingPlanner:
         s, v = self.settings, self.local.vehicle
         n_rrt = int(np.count_nonzero(path.source == SOURCE_RRT))
         models = self._margins()
-        found = shortcut.search(path, n_rrt, self.entries, models, v, s.shortcut, s.cost)
+        found = shortcut.search(path, n_rrt, self.tree_entries, models, v, s.shortcut, s.cost)
         if found is not None:
             stats.shortcut_from = found.at
-            path = shortcut.apply(path, found, self.packed, v)
+            path = shortcut.apply(path, found, self.tree_entries, v)
+        word = self._exit_word(path) if self.exit is not None and not stats.exit_used else None
         path, stats.shortcut_tightened = shortcut.tighten(path, *models, v, s.shortcut, s.cost)
+        if word is not None:
+            other, tightened = shortcut.tighten(word[1], *models, v, s.shortcut, s.cost)
+            if self._quicker(other, path, stats):
+                path, stats.shortcut_tightened = other, tightened
+                stats.shortcut_from, stats.exit_used = word[0], True
         return path
+
+    def _exit_word(self, path: Path) -> tuple[int, Path] | None:
+        """The cheapest word from a pose of ``path`` into the driver's exit, from poses all along it
+        (a shuffle may begin anywhere): (the pose, the path it gives), or None."""
+        s, v = self.settings, self.local.vehicle
+        n = path.n_steps
+        spread = replace(s.shortcut, every=max(1, math.ceil(n / s.shortcut.max_from)))
+        found = shortcut.search(path, n, self.exit_entries, self._margins(), v, spread, s.cost)
+        return None if found is None else (found.at, shortcut.apply(path, found, self.exit_entries, v))
+
+    def _quicker(self, a: Path, b: Path, stats: PlannerStats) -> bool:
+        """Is ``a`` quicker to drive than ``b``: the trajectory stage's durations (a path without a
+        trajectory never is), or without the stage the path costs."""
+        s, v = self.settings, self.local.vehicle
+        if not s.trajectory.enabled:
+            return path_cost(a, v, s.cost) < path_cost(b, v, s.cost)
+        scratch = replace(stats)
+        ta, tb = self._timed(a, scratch), self._timed(b, scratch)
+        return ta is not None and (tb is None or ta.duration < tb.duration)
 
     def _timed(self, path: Path, stats: PlannerStats) -> Trajectory | None:
         """The trajectory stage on ``path`` (goal frame), if the settings ask for it."""
@@ -602,11 +740,13 @@ class ParkingPlanner:
     def _growth_params(self) -> GrowthParams:
         s = self.settings
         point = s.method == "rrt"  # basic RRT's "target tree" is the goal pose alone
-        n_track = int(s.track_motions) if not point else 0  # the tracking join: model method only
+        # the tracking join: model method only, and only into a tree's lines
+        n_track = int(s.track_motions) if not (point or self.lure) else 0
         alternates = s.nearest_alternates if s.nearest_alternates is not None else 0 if point else 1
         basin_xy = float(s.track_basin_xy or 0.0) if n_track > 0 else 0.0
+        tol = (0.0, -1.0) if self.lure else (float(s.goal_tolerance_xy), float(s.goal_tolerance_yaw))
         return GrowthParams(
-            float(s.goal_tolerance_xy), float(s.goal_tolerance_yaw), float(s.target_bias), s.stop == "early",
+            *tol, float(s.target_bias), s.stop == "early",
             int(alternates), n_track, int(s.track_lead), basin_xy, float(s.track_basin_yaw or 0.0),
             float(budget.current()),
         )  # fmt: skip
@@ -684,9 +824,10 @@ class ParkingPlanner:
         n = len(idx) - 1
         branch = Path(poses=nodes.poses[idx].copy(), directions=nodes.direction[idx[1:]].astype(np.int64),
                       steering=np.arctan(kap * v.wheelbase), source=np.full(n, SOURCE_RRT))  # fmt: skip
-        pk, j = self.packed, word.entry
-        stats.connected_line, stats.connected_index = int(pk.conn_line[j]), int(pk.conn_index[j])
-        return shortcut.apply(branch, word._replace(at=n), self.packed, v)
+        ent, j = self.entries, word.entry
+        stats.connected_line, stats.connected_index = int(ent.line[j]), int(ent.index[j])
+        stats.exit_used = stats.connected_line < 0
+        return shortcut.apply(branch, word._replace(at=n), ent, v)
 
     def _rrt_part(self, tree: RRTArrays, found: Found, stats: PlannerStats):
         """Backtracking: the RRT's motions from the start to the connected node, with a tracking
@@ -879,6 +1020,7 @@ def warm_up() -> float:
     keeps that one-time cost out of the times a plan reports; the CLI and the benchmarks do.
     """
     from parkplan.baselines.hybrid_astar import load_kernels
+    from parkplan.planning.slot_exit import load_kernels as load_exit_kernels
     from parkplan.world.lots import echelon_lot
 
     t0 = time.perf_counter()
@@ -886,4 +1028,5 @@ def warm_up() -> float:
     # would skip the stages after the search (and leave their kernels to compile in the next plan).
     plan(echelon_lot(), PlannerSettings(stop="early", time_limit_s=math.inf), seed=0)
     load_kernels()  # the cusp repair's (cusp_repair.py)
+    load_exit_kernels()  # the driver's exit's (slot_exit.py), which the echelon plan does not use
     return time.perf_counter() - t0

@@ -43,6 +43,7 @@ from parkplan.geometry.reeds_shepp import (
 from parkplan.geometry.replay import replay_arcs
 from parkplan.geometry.vehicle import Vehicle
 from parkplan.planning.cost import CostSettings, rates, run_time, suffix_runs, tail_cost
+from parkplan.planning.slot_exit import ExitLine
 from parkplan.planning.target_tree import PackedTargetTree
 from parkplan.world.result import SOURCE_SHORTCUT, SOURCE_TREE, Path
 from parkplan.world.trajectory import arc_lengths
@@ -95,19 +96,54 @@ class ShortcutSettings:
 
 
 class Entries(NamedTuple):
-    """Places a shortcut may enter (the target tree's connection candidates, or poses of the path),
-    each with the rest that follows it summed up in ``rest`` (:func:`suffix_runs`)."""
+    """Places a shortcut may enter (the target tree's connection candidates, the quarter turn of a
+    driver's exit, or poses of a path), each with the rest that follows it summed up in ``rest``
+    (:func:`suffix_runs`), and what :func:`rest_of` rebuilds that rest from."""
 
     poses: np.ndarray  # (C, 3)
-    line: np.ndarray  # (C,) the target-tree line of each (0 for poses of a path)
+    line: np.ndarray  # (C,) the target-tree line of each (0 for poses of a path; -1 - k: exit k)
     rest: np.ndarray  # (C, 5) float: the rest's runs, see suffix_runs
+    index: np.ndarray | None = None  # (C,) the position of each on its line or exit
+    packed: PackedTargetTree | None = None  # the target tree whose candidates come first
+    exits: tuple[ExitLine, ...] = ()  # the driver's exits whose entries follow
 
 
-def entries(packed: PackedTargetTree, step: float, vehicle: Vehicle, cost: CostSettings) -> Entries:
-    """:class:`Entries` of a packed target tree whose lines move ``step`` per motion."""
+def entries(packed: PackedTargetTree | None, step: float, vehicle: Vehicle, cost: CostSettings) -> Entries:
+    """:class:`Entries` of a packed target tree whose lines move ``step`` per motion (none: no entries)."""
+    if packed is None:
+        none = np.zeros(0, dtype=np.int64)
+        return Entries(np.zeros((0, 3)), none, np.zeros((0, 5)), none)
     rest = _line_runs(packed.line_dirs, packed.line_kappas, packed.line_len, step, vehicle.wheelbase,
                       rates(vehicle, cost))  # fmt: skip
-    return Entries(packed.conn_poses, packed.conn_line, rest[packed.conn_line, packed.conn_index])
+    return Entries(packed.conn_poses, packed.conn_line, rest[packed.conn_line, packed.conn_index],
+                   packed.conn_index, packed)  # fmt: skip
+
+
+def with_exit(ent: Entries, exit_line: ExitLine, vehicle: Vehicle, cost: CostSettings) -> Entries:
+    """``ent`` and the entries of a driver's exit (:mod:`parkplan.planning.slot_exit`): the poses of
+    its quarter turn, each followed by the exit's way in."""
+    p, n = exit_line.path, exit_line.n_entries
+    runs = suffix_runs(p.directions, arc_lengths(p.poses), p.steering, rates(vehicle, cost))
+    k = len(ent.exits)
+    return ent._replace(
+        poses=np.vstack((ent.poses, p.poses[:n])),
+        line=np.concatenate((ent.line, np.full(n, -1 - k, dtype=np.int64))),
+        rest=np.vstack((ent.rest, runs[:n])),
+        index=np.concatenate((ent.index, np.arange(n, dtype=np.int64))),
+        exits=(*ent.exits, exit_line),
+    )
+
+
+def rest_of(ent: Entries, entry: int, vehicle: Vehicle) -> Path:
+    """The way from entry ``entry`` to its parked pose: its target-tree line's rest, or its exit's."""
+    line, index = int(ent.line[entry]), int(ent.index[entry])
+    if line < 0:
+        return ent.exits[-1 - line].rest(index)
+    packed = ent.packed
+    n = int(packed.line_len[line])
+    rest_kap = packed.line_kappas[line, index : n - 1]
+    return Path(poses=packed.line_poses[line, index:n], directions=packed.line_dirs[line, index : n - 1],
+                steering=np.arctan(rest_kap * vehicle.wheelbase), source=np.full(n - 1 - index, SOURCE_TREE))
 
 
 @njit(cache=True)
@@ -307,14 +343,9 @@ def expand(poses: np.ndarray, ent: Entries, models: tuple[CollisionModel, ...], 
     return None
 
 
-def apply(path: Path, found: Found, packed: PackedTargetTree, vehicle: Vehicle) -> Path:
-    """``path`` up to pose ``found.at``, the word, then the entry's line to its parked pose."""
-    line, index = int(packed.conn_line[found.entry]), int(packed.conn_index[found.entry])
-    n = int(packed.line_len[line])
-    rest_kap = packed.line_kappas[line, index : n - 1]
-    rest = Path(poses=packed.line_poses[line, index:n], directions=packed.line_dirs[line, index : n - 1],
-                steering=np.arctan(rest_kap * vehicle.wheelbase), source=np.full(n - 1 - index, SOURCE_TREE))
-    return splice(path, found, rest, vehicle)  # fmt: skip
+def apply(path: Path, found: Found, ent: Entries, vehicle: Vehicle) -> Path:
+    """``path`` up to pose ``found.at``, the word, then the entry's way to its parked pose."""
+    return splice(path, found, rest_of(ent, found.entry, vehicle), vehicle)
 
 
 def splice(path: Path, found: Found, rest: Path, vehicle: Vehicle) -> Path:

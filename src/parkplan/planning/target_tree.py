@@ -50,6 +50,9 @@ they work for any goal a user describes:
   3 of 5 (2.7 s, 50 m, 37 cusps). Where no turn is free (``lots.echelon_lot`` with a 3.5 m
   aisle, whose tree also comes from the search) the second search adds nothing and costs its
   ``search_max_nodes`` (about 1 s); the paper's trees (no fallback) never run it.
+  In a parallel slot the planner asks for the search only where its driver's exit
+  (:mod:`parkplan.planning.slot_exit`: moves of any length, tested at a finer resolution) finds
+  no way out; that exit leaves the slot in far fewer moves than these whole-motion lines.
 
 Choices where the paper is silent (all in :class:`TreeSettings`): each line's fixed-angle part is
 ``line_length`` (10 m) long with its 20 nodes evenly along it (0.5 m apart), so the outer nodes lie
@@ -1341,6 +1344,7 @@ def build_tree(
     settings: TreeSettings | None = None,
     exits: tuple[int, ...] = (),
     shuffle: bool = False,
+    search: bool = True,
 ) -> TargetTree:
     """Build the target tree of ``kind`` into the parked pose(s) ``parked`` ((3,) or (k, 3)).
 
@@ -1351,7 +1355,9 @@ def build_tree(
     the shuffle strategy (:func:`parallel_shuffle_tree`, :func:`slot_shuffle_tree`) is tried and
     kept if it yields more complete lines (then more lines), and after it the search
     (:func:`tree_by_search`); for an open goal (no shuffle strategy) ``shuffle`` turns on the open
-    search (:func:`open_tree_by_search`) instead. The planner asks for this.
+    search (:func:`open_tree_by_search`) instead. The planner asks for this. Without ``search``
+    the two searches are left out (the planner first looks for a driver's exit,
+    :mod:`parkplan.planning.slot_exit`, and asks for them only where it finds none).
 
     Under a deadline (:func:`parkplan.budget.until`) the builder and its fall-backs stop once it has
     passed and raise :class:`parkplan.budget.OutOfTimeError`.
@@ -1366,7 +1372,8 @@ def build_tree(
     if kind == "parallel":
         tree = parallel_tree(model, vehicle, parked, s)
     elif kind == "open":  # no slot to leave: the lines are all there is
-        return _run_on(_open_with_fallback(model, vehicle, parked[0], s, shuffle), model, vehicle, s)
+        tree = _open_with_fallback(model, vehicle, parked[0], s, shuffle and search)
+        return _run_on(tree, model, vehicle, s)
     else:
         exits = tuple(exits) or ((1,) if kind == "perpendicular" else (-1,))
         tree = TREE_BUILDERS[kind](model, vehicle, parked[0], s, exits)
@@ -1379,7 +1386,8 @@ def build_tree(
             other = slot_shuffle_tree(kind, model, vehicle, parked[0], s, exits)
         if _score(list(other.lines)) > _score(list(tree.lines)):
             tree = other
-    if s.search_max_exits > 0 and s.search_max_nodes > 0 and not any(line.complete for line in tree.lines):
+    searching = search and s.search_max_exits > 0 and s.search_max_nodes > 0
+    if searching and not any(line.complete for line in tree.lines):
         other = tree_by_search(kind, model, vehicle, parked, s, exits)
         better = _score(list(other.lines)) > _score(list(tree.lines))
         tree = other if better else replace(tree, note=other.note)

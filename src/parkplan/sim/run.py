@@ -45,6 +45,7 @@ import shapely
 from parkplan.checks import each, in_range, integer, non_negative, optional, positive, setting, validate
 from parkplan.geometry.vehicle import Vehicle
 from parkplan.planning.planner import ParkingPlanner, PlannerSettings
+from parkplan.planning.slot_exit import ExitSettings
 from parkplan.sim.car import Car, CarSettings
 from parkplan.sim.controller import Command, ControllerSettings, Tracker
 from parkplan.sim.estimator import EstimatorSettings, PoseEstimate
@@ -53,9 +54,14 @@ from parkplan.world.scenario import Scenario
 
 #: The planner of a closed-loop run: a 5 cm safety margin for the tracking error, and plans that end
 #: within 4 cm and 1 degree of the goal, so that the car, tracking them to a few centimetres, parks
-#: within the run's tolerance (0.1 m, 2 degrees) rather than on its edge.
+#: within the run's tolerance (0.1 m, 2 degrees) rather than on its edge. No driver's exit
+#: (planning/slot_exit.py): its moves end against the margin, and a car tracking them with pose
+#: noise 1 ran out of replans or time, or touched a car, in more generated parallel lots than
+#: without it (benchmarks/closed_loop.py: 94 of 100 parked and 1 collision with 5 cm more margin
+#: for the exit, against 95 and none without).
 CLOSED_LOOP_PLANNER = PlannerSettings(
-    safety_margin=0.05, goal_tolerance_xy=0.04, goal_tolerance_yaw=math.radians(1.0)
+    safety_margin=0.05, goal_tolerance_xy=0.04, goal_tolerance_yaw=math.radians(1.0),
+    exit=ExitSettings(enabled=False),
 )
 
 

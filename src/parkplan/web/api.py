@@ -15,6 +15,8 @@ no request keeps a worker long.
 from __future__ import annotations
 
 import json
+import time
+from collections import OrderedDict
 from dataclasses import dataclass
 from typing import Any
 
@@ -95,8 +97,8 @@ def plan_request(scenario: Scenario, opts: PlanOptions) -> dict:
     from parkplan.verify import verify_result, verify_trajectory
     from parkplan.world.planfile import plan_document
 
-    result, tol = _run(scenario, opts)
-    verdict: dict = {"seed": opts.seed}
+    result, tol, verdict = _run(scenario, opts)
+    verdict["seed"] = opts.seed
     with ThreadPoolExecutor(1) as side:
         path_check = side.submit(verify_result, scenario, result, **tol) if result.path is not None else None
         if result.trajectory is not None:
@@ -109,7 +111,7 @@ def plan_request(scenario: Scenario, opts: PlanOptions) -> dict:
 
 
 def _run(scenario: Scenario, opts: PlanOptions):
-    from parkplan.planning.planner import PlannerSettings, plan
+    from parkplan.planning.planner import PlannerSettings
 
     try:
         if opts.method == "hybrid-astar":
@@ -118,13 +120,45 @@ def _run(scenario: Scenario, opts: PlanOptions):
             hs, ps = HybridAStarSettings(time_limit_s=opts.time_limit_s), PlannerSettings()
             return plan_hybrid_astar(scenario, hs), {"goal_tolerance_xy": ps.goal_tolerance_xy,
                                                       "goal_tolerance_yaw": ps.goal_tolerance_yaw,
-                                                      "margin": hs.safety_margin}  # fmt: skip
+                                                      "margin": hs.safety_margin}, {}  # fmt: skip
         ps = PlannerSettings(method=opts.method, stop=opts.stop, time_limit_s=opts.time_limit_s)
         tol = {"goal_tolerance_xy": ps.goal_tolerance_xy, "goal_tolerance_yaw": ps.goal_tolerance_yaw,
                "margin": ps.safety_margin}  # fmt: skip
-        return plan(scenario, ps, seed=opts.seed), tol
+        result, again = _planned(scenario, ps, opts.seed)
+        return result, tol, {"prepared_again": again}
     except (ScenarioError, ValueError) as err:  # the planner's own input checks (a start off the lot, ...)
         raise RequestError(str(err)) from None
+
+
+#: Planners prepared in this process, by lot and settings (the start left out), the latest last:
+#: a drag of the start in the page plans again in the same lot, and the collision model, target
+#: tree and driver's exit it needs are those of the last request (``ParkingPlanner.move_start``).
+_PREPARED: OrderedDict = OrderedDict()
+#: How many prepared planners a process keeps.
+KEEP_PREPARED = 8
+
+
+def _planned(scenario: Scenario, ps, seed: int):
+    """The plan of ``scenario`` as :func:`parkplan.plan` gives it (``total_time_s`` counts the
+    preparation), by a prepared planner of the same lot where this process has one (then
+    ``prepare_time_s`` is the time to move its start); and whether it was prepared again."""
+    from parkplan.planning.planner import ParkingPlanner
+
+    started = time.perf_counter()
+    key = (ps, json.dumps({k: v for k, v in scenario.to_dict().items() if k != "start"}, sort_keys=True))
+    planner = _PREPARED.pop(key, None)
+    again = planner is None
+    if again:
+        planner = ParkingPlanner(scenario, ps)
+    else:
+        planner.move_start(scenario.start)
+    _PREPARED[key] = planner
+    while len(_PREPARED) > KEEP_PREPARED:
+        _PREPARED.popitem(last=False)
+    result = planner.plan(seed)
+    st = result.stats
+    st.total_time_s = time.perf_counter() - started - st.trajectory_time_s  # as plan() counts it
+    return result, again
 
 
 def handle(body: bytes, max_time_limit_s: float = 10.0) -> tuple[int, dict]:

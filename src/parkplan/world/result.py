@@ -50,7 +50,8 @@ class Path:
     steering : (N,) array
         Front wheel angle of each step [rad].
     source : (N,) int array
-        ``SOURCE_RRT``, ``SOURCE_TREE`` or ``SOURCE_SHORTCUT`` (a Reeds-Shepp shortcut,
+        ``SOURCE_RRT``, ``SOURCE_TREE`` (a target-tree line, or a driver's exit,
+        :mod:`parkplan.planning.slot_exit`) or ``SOURCE_SHORTCUT`` (a Reeds-Shepp shortcut,
         :mod:`parkplan.planning.shortcut`) for each step.
     """
 

@@ -320,6 +320,8 @@
       ["duration", fmt(st.duration_s, 1, "s")],
       ["TPCAP cost", fmt(st.tpcap_cost, 0)],
       ["planning time", fmt(st.total_time_s != null ? st.total_time_s * 1e3 : null, 1, "ms")],
+      ["of which preparation", st.prepare_time_s == null ? undefined :
+        fmt(st.prepare_time_s * 1e3, 1, "ms") + (st.prepared_again === false ? " (the lot's planner kept from the last plan)" : "")],
       ["RRT steps", st.rrt_steps],
       ["stop reason", st.stop_reason],
     ];
