@@ -410,11 +410,9 @@ class ParkingPlanner:
         self.local = self.local.with_start(poses_to(self.frame, scenario.start)[0])
         if not self.region.is_bounds:  # a region drawn around start and goal moves with the start
             self.region = sampling_region(scenario, self.local, self.settings.region)
-        start = self.local.start[None]
-        if not (self.checker.pose_free(start)[0] and self._inside(start)):
-            self.invalid = (Status.INVALID_START, "the start pose is in collision or outside the bounds")
-        elif not self._parked_at_start() and not self._can_move(start):
-            self.invalid = (Status.INVALID_START, "the start is boxed in: no motion from it is free")
+        refusal = self._refusal()
+        if refusal is not None:
+            self.invalid = refusal
         elif self.invalid is not None and self.invalid[0] is Status.INVALID_START:
             self.invalid = None  # the tree was built (or the start was the only problem)
 
@@ -470,28 +468,34 @@ class ParkingPlanner:
         self.target: TargetTree | None = None
         if reuse is None:
             self.exit: ExitLine | None = None
-            self._exit_searched = False
         self.target_world: TargetTree | None = None
         self.stats.slot = self.slot
         self.stats.region_area_m2 = self.region.area
-        parked = local.parked_poses()
-        if not (self.checker.pose_free(local.start)[0] and self._inside(local.start[None])):
-            self.invalid = (Status.INVALID_START, "the start pose is in collision or outside the bounds")
-        elif not (all(self.checker.pose_free(parked)) and self._inside(parked)):
-            self.invalid = (Status.INVALID_GOAL, "the goal pose is in collision or outside the bounds")
-        elif not self._parked_at_start() and not self._can_move(local.start[None]):
-            self.invalid = (Status.INVALID_START, "the start is boxed in: no motion from it is free")
-        elif not self._parked_at_start() and not any(self._can_move(p[None]) for p in parked):
-            self.invalid = (Status.INVALID_GOAL, "the goal is walled in: no motion from it is free")
-        else:
+        self.invalid = self._refusal()
+        if self.invalid is None:
             with self.stats.timed("tree_time_s"):
                 try:
-                    self._prepare_tree(parked, reuse)
+                    self._prepare_tree(local.parked_poses(), reuse)
                 except budget.OutOfTimeError as err:
                     self.target = point_tree(self.local.goal)
                     self.target_world = _tree_to_frame(self.target, self.frame)
                     reason = f"time limit {s.time_limit_s:g} s reached in {err.stage}"
                     self.invalid = (Status.TIME_BUDGET_EXHAUSTED, reason)
+
+    def _refusal(self) -> tuple[Status, str] | None:
+        """Why no plan can start (goal frame): the start or the goal in collision or outside the
+        bounds, or no motion free from it; None if both are fine."""
+        start, parked = self.local.start[None], self.local.parked_poses()
+        moving = not self._parked_at_start()
+        if not (self.checker.pose_free(start)[0] and self._inside(start)):
+            return Status.INVALID_START, "the start pose is in collision or outside the bounds"
+        if not (all(self.checker.pose_free(parked)) and self._inside(parked)):
+            return Status.INVALID_GOAL, "the goal pose is in collision or outside the bounds"
+        if moving and not self._can_move(start):
+            return Status.INVALID_START, "the start is boxed in: no motion from it is free"
+        if moving and not any(self._can_move(p[None]) for p in parked):
+            return Status.INVALID_GOAL, "the goal is walled in: no motion from it is free"
+        return None
 
     def _can_move(self, poses: np.ndarray) -> bool:
         """Is one motion (either gear, any of 9 steering angles) collision-free from each pose? A
@@ -512,11 +516,11 @@ class ParkingPlanner:
 
     def _prepare_tree(self, parked: np.ndarray, reuse: TargetTree | None = None) -> None:
         s, v = self.settings, self.local.vehicle
-        tree = None
+        tree, exit_line, searched = None, None, False
         if reuse is not None:
             tree = _cut_tree(reuse, self.checker)
         elif self.slot is not None:
-            tree = self._built_tree(parked)
+            tree, exit_line, searched = self._built_tree(parked)
         self.target = tree or point_tree(self.local.goal)
         self.target_world = _tree_to_frame(self.target, self.frame)
         st = self.stats
@@ -526,8 +530,7 @@ class ParkingPlanner:
         if self.target.n_nodes > 0:
             self.packed = handover(self.target.packed(), v, s.tree.handover_gap)
         self.entries = self.tree_entries = shortcut.entries(self.packed, v.step, v, s.cost)
-        if not self._exit_searched or reuse is not None:
-            self.exit = self._driver_exit(self.target, parked, reuse)
+        self.exit = exit_line if searched else self._driver_exit(self.target, parked, reuse)
         if self.exit is not None:
             none = shortcut.entries(None, v.step, v, s.cost)
             self.exit_entries = shortcut.with_exit(none, self.exit, v, s.cost)
@@ -544,23 +547,24 @@ class ParkingPlanner:
         else:
             self.motions = motions(v, s.steer_resolution)
 
-    def _built_tree(self, parked: np.ndarray) -> TargetTree:
-        """The slot's target tree. In a parallel slot where the one-move strategy and the shuffle
-        give no complete line, the driver's exit first, and only where there is none the tree's
-        search too (perpendicular, echelon and open searches also find turns and escapes away
-        from the slot, which the exit does not look for)."""
+    def _built_tree(self, parked: np.ndarray) -> tuple[TargetTree, ExitLine | None, bool]:
+        """The slot's target tree, the driver's exit, and whether that was searched for here. In a
+        parallel slot where the one-move strategy and the shuffle give no complete line, the exit
+        comes first, and only where there is none the tree's search too (perpendicular, echelon
+        and open searches also find turns and escapes away from the slot, which the exit does not
+        look for)."""
         s, v, kind = self.settings, self.local.vehicle, self.slot.kind
-        model = self.checker.model
+        model, exits = self.checker.model, self.slot.exits
         if kind != "parallel":
-            return build_tree(kind, model, v, parked, s.tree, exits=self.slot.exits, shuffle=True)
+            return build_tree(kind, model, v, parked, s.tree, exits=exits, shuffle=True), None, False
         # A parallel tree's search leaves the slot as the exit does, in whole 0.1 m motions.
         tree = build_tree(kind, model, v, parked, s.tree, exits=self.slot.exits, shuffle=True, search=False)
         if any(line.complete for line in tree.lines):
-            return tree
-        self.exit = self._driver_exit(tree, parked, None)
-        if self.exit is not None:
-            return tree
-        return build_tree(kind, model, v, parked, s.tree, exits=self.slot.exits, shuffle=True)
+            return tree, None, False
+        exit_line = self._driver_exit(tree, parked, None)
+        if exit_line is None:
+            tree = build_tree(kind, model, v, parked, s.tree, exits=self.slot.exits, shuffle=True)
+        return tree, exit_line, True
 
     def _driver_exit(self, tree: TargetTree, parked: np.ndarray, reuse: TargetTree | None) -> ExitLine | None:
         """A driver's exit from the first parked pose (:mod:`parkplan.planning.slot_exit`), where
@@ -571,10 +575,9 @@ class ParkingPlanner:
         slot = self.slot is not None and self.slot.kind != "open"  # an open goal has no slot to leave
         if not slot or s.method != "model" or not s.exit.enabled or not tight:
             return None
-        self._exit_searched = True
         with self.stats.timed("exit_time_s"):
             model = exit_model(self.local, s.safety_margin, s.exit)
-            old = getattr(self, "exit", None)
+            old = self.exit
             if reuse is not None and old is not None and still_free(old, model, v):
                 return old
             return find_exit(model, v, np.asarray(parked)[0], s.exit)

@@ -96,7 +96,7 @@ class ShortcutSettings:
 
 
 class Entries(NamedTuple):
-    """Places a shortcut may enter (the target tree's connection candidates, the quarter turn of a
+    """Places a shortcut may enter (the target tree's connection candidates, the way out of a
     driver's exit, or poses of a path), each with the rest that follows it summed up in ``rest``
     (:func:`suffix_runs`), and what :func:`rest_of` rebuilds that rest from."""
 
@@ -121,7 +121,7 @@ def entries(packed: PackedTargetTree | None, step: float, vehicle: Vehicle, cost
 
 def with_exit(ent: Entries, exit_line: ExitLine, vehicle: Vehicle, cost: CostSettings) -> Entries:
     """``ent`` and the entries of a driver's exit (:mod:`parkplan.planning.slot_exit`): the poses of
-    its quarter turn, each followed by the exit's way in."""
+    its way out, each followed by the exit's way in."""
     p, n = exit_line.path, exit_line.n_entries
     runs = suffix_runs(p.directions, arc_lengths(p.poses), p.steering, rates(vehicle, cost))
     k = len(ent.exits)

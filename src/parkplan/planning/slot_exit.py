@@ -346,7 +346,7 @@ def _way_in(goal: np.ndarray, moves: list, way_out: tuple, v: Vehicle) -> ExitLi
         ds += [g * s / n] * n
     kap_a, ds_a = np.array(kap), np.array(ds)
     out_poses = replay_arcs(goal, kap_a, ds_a)
-    n_out = max(1, math.ceil(way_out[2] / v.step - 1e-9))
+    n_out = max(1, math.ceil(way_out[2] / v.step - 1e-9))  # the way out's motions
     poses = out_poses[::-1].copy()
     poses[-1] = goal
     dirs = np.where(ds_a[::-1] > 0, -1, 1).astype(np.int64)  # each motion driven the other way
