@@ -4,8 +4,10 @@ For each scenario and rule: ``--trials`` seeded plans on one prepared problem
 (:class:`parkplan.planning.planner.ParkingPlanner`: the collision model and target tree are built once, as
 the imagination of the paper is, per parking problem), timing each ``plan(seed)`` call (search plus
 smoothing, the trajectory stage turned off) in CPU time, and separately the one-off preparation;
-then the same seeds with the trajectory stage on, whose own time (``stats.trajectory_time_s``, wall
-clock) is the last column. Prints medians and 95th percentiles in milliseconds. Run:
+then the same seeds with the trajectory stage on (the default settings): the plan's CPU time less the
+final stage's own time (``stats.trajectory_time_s``, wall clock), which includes the shortcut's timed
+turning radii (``ShortcutSettings.timed_scales``: each candidate is timed by the stage), and the
+stage's time, the last two columns. Prints medians and 95th percentiles in milliseconds. Run:
 ``python benchmarks/speed.py [--trials 200] [--methods model,rrt] [--stops early] [--scenarios parallel]``.
 """
 
@@ -35,11 +37,17 @@ def measure(name: str, method: str, stop: str, trials: int) -> dict:
         steps.append(r.stats.rrt_steps)
         ok += r.success
     timed = ParkingPlanner(builtin_scenario(name), PlannerSettings(method=method, stop=stop))
-    stage = [timed.plan(seed).stats.trajectory_time_s for seed in range(trials)]
+    stage, with_stage = [], []
+    for seed in range(trials):
+        t = time.process_time()
+        r = timed.plan(seed)
+        with_stage.append(time.process_time() - t - r.stats.trajectory_time_s)
+        stage.append(r.stats.trajectory_time_s)
     return {"prepare_ms": 1e3 * prepare, "median_ms": 1e3 * float(np.median(times)),
             "stage_ms": 1e3 * float(np.median(stage)), "stage_p95_ms": 1e3 * float(np.percentile(stage, 95)),
             "p95_ms": 1e3 * float(np.percentile(times, 95)), "median_steps": float(np.median(steps)),
-            "success": ok, "trials": trials}  # fmt: skip
+            "success": ok, "trials": trials, "with_stage_ms": 1e3 * float(np.median(with_stage)),
+            "with_stage_p95_ms": 1e3 * float(np.percentile(with_stage, 95))}  # fmt: skip
 
 
 def main() -> None:
@@ -51,14 +59,15 @@ def main() -> None:
     args = ap.parse_args()
     warm_up()  # load the kernels first, so that the first problem's preparation does not include it
     print("| scenario | method | stop | success | median steps | median [ms] | p95 [ms] | prepare [ms] "
-          "| trajectory stage, median (p95) [ms] |")
-    print("|---|---|---|---|---|---|---|---|---|")
+          "| with the stage: planning, median (p95) [ms] | trajectory stage, median (p95) [ms] |")
+    print("|---|---|---|---|---|---|---|---|---|---|")
     for method in args.methods.split(","):
         for stop in args.stops.split(","):
             for name in args.scenarios.split(","):
                 m = measure(name, method, stop, args.trials)
                 cells = (name, method, stop, f"{m['success']}/{m['trials']}", f"{m['median_steps']:.0f}",
                          f"{m['median_ms']:.1f}", f"{m['p95_ms']:.1f}", f"{m['prepare_ms']:.0f}",
+                         f"{m['with_stage_ms']:.1f} ({m['with_stage_p95_ms']:.1f})",
                          f"{m['stage_ms']:.2f} ({m['stage_p95_ms']:.2f})")  # fmt: skip
                 print("| " + " | ".join(cells) + " |", flush=True)
 

@@ -5,11 +5,13 @@ should keep, every shortcut path verifies, and the settings refuse what they can
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 
 import numpy as np
 import pytest
 from click.testing import CliRunner
 
+import parkplan
 from parkplan.cli import main
 from parkplan.planning import shortcut
 from parkplan.planning.cost import CostSettings, path_cost, run_time
@@ -121,11 +123,13 @@ def test_tightening_keeps_the_ends_never_costs_more_and_verifies() -> None:
 
 def test_the_shortcut_keeps_the_soft_margin_where_the_lot_allows() -> None:
     # In the perpendicular lot the word from the start passes the neighbours' corners: with the hard
-    # margin alone it grazes them, with the soft margin (0.2 m) it keeps its distance.
+    # margin alone it grazes them, with the soft margin (0.2 m) it keeps its distance. One turning
+    # radius: the timed ones may choose a wider word that keeps its distance anyway.
     sc = builtin_scenario("perpendicular")
+    one = ShortcutSettings(timed_scales=())
     for seed in range(3):
-        soft = ParkingPlanner(sc).plan(seed)
-        hard = ParkingPlanner(sc, PlannerSettings(soft_margin=0.0)).plan(seed)
+        soft = ParkingPlanner(sc, PlannerSettings(shortcut=one)).plan(seed)
+        hard = ParkingPlanner(sc, PlannerSettings(soft_margin=0.0, shortcut=one)).plan(seed)
         assert verify_result(sc, soft).min_clearance >= 0.15 > 0.1 > verify_result(sc, hard).min_clearance
         assert soft.path.length >= hard.path.length
 
@@ -198,3 +202,47 @@ def test_anytime_stops_at_its_time_budget_and_fails_only_without_any_connection(
     few = ParkingPlanner(sc, PlannerSettings(stop="anytime", max_steps=20, time_limit_s=5.0,
                                              shortcut=NO_SHORTCUT)).plan(0)
     assert few.status is Status.STEP_BUDGET_EXHAUSTED and few.stats.connections == 0
+
+
+def test_timed_radii_keep_the_quickest_and_only_where_asked() -> None:
+    # The same seed grows the same RRT; the shortcut at the default radius is one of the candidates
+    # the timed radii are compared with, so their trajectory is never slower.
+    if TPCAP_DIR.is_dir():
+        sc = tpcap_scenario(TPCAP_DIR / "Case17.csv", max_steer_deg=math.degrees(0.75))
+    else:
+        sc = builtin_scenario("perpendicular")
+    one = PlannerSettings(shortcut=ShortcutSettings(timed_scales=()))
+    early = PlannerSettings(stop="early")
+    faster = 0
+    for seed in range(4):
+        timed, alone = ParkingPlanner(sc).plan(seed), ParkingPlanner(sc, one).plan(seed)
+        assert timed.success and alone.success and verify_result(sc, timed).ok
+        assert timed.trajectory.duration <= alone.trajectory.duration + 1e-9
+        faster += timed.trajectory.duration < alone.trajectory.duration - 0.1
+        assert verify_trajectory(sc, timed.trajectory).ok
+        # the early rule (the fastest answer) tries the default radius alone
+        a = ParkingPlanner(sc, early).plan(seed)
+        b = ParkingPlanner(sc, replace(early, shortcut=ShortcutSettings(timed_scales=()))).plan(seed)
+        np.testing.assert_array_equal(a.path.poses, b.path.poses)
+    if TPCAP_DIR.is_dir():
+        assert faster >= 1  # case 17: the least radius's word is seconds quicker
+
+
+@pytest.mark.parametrize("bad", [(0.9,), (1.0, -2.0), (float("nan"),)])
+def test_timed_scales_below_one_are_refused_by_name(bad) -> None:
+    with pytest.raises(ValueError, match="timed_scales"):
+        ShortcutSettings(timed_scales=bad)
+
+
+@pytest.mark.parametrize("lot", [76, 82])
+def test_an_expansions_rrt_branch_is_smoothed(lot: int) -> None:
+    # Generated parallel lots whose plan joins the target tree by a Reeds-Shepp expansion: the RRT
+    # branch before the word shuffled through the aisle (30-52 direction changes as grown); smoothed
+    # and given a word of its own, the path keeps a fraction of them.
+    sc = parkplan.random_lots("parallel", lot + 1, seed=0)[lot]
+    smoothed = ParkingPlanner(sc).plan(0)
+    raw = ParkingPlanner(sc, PlannerSettings(smooth=False)).plan(0)
+    for r in (smoothed, raw):
+        assert r.success and "expansion" in r.stats.stop_reason and verify_result(sc, r).ok
+    assert smoothed.path.cusps * 2 < raw.path.cusps
+    assert verify_trajectory(sc, smoothed.trajectory).ok

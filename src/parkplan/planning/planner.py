@@ -342,6 +342,7 @@ class ParkingPlanner:
     ) -> None:
         s = self.settings = settings or PlannerSettings()
         check_trajectory_limits(scenario.vehicle, s.trajectory)
+        self._timings: dict[int, tuple[Path, Trajectory | None, float]] = {}  # see _timed
         self.stats = PlannerStats(method=s.method, stop=s.stop)  # what every plan of it starts from
         deadline = budget.deadline_in(s.time_limit_s) if _deadline is None else _deadline
         with self.stats.timed("prepare_time_s"), budget.until(deadline):
@@ -611,6 +612,12 @@ class ParkingPlanner:
             return self._plan_in_time(seed, started)
 
     def _plan_in_time(self, seed: int | np.random.Generator | None, started: float) -> PlanResult:
+        try:
+            return self._plan_once(seed, started)
+        finally:
+            self._timings.clear()  # the paths timed in this plan
+
+    def _plan_once(self, seed: int | np.random.Generator | None, started: float) -> PlanResult:
         rng = _rng(seed)  # checked first, whatever the outcome
         stats = replace(self.stats, started=started, rrt_steps=0, tree_nodes=1)
         bad_pose = self.invalid is not None and self.invalid[0] in (Status.INVALID_START, Status.INVALID_GOAL)
@@ -686,20 +693,56 @@ class ParkingPlanner:
                  stats: PlannerStats) -> tuple[Path, Path | None]:  # fmt: skip
         """Backtracking, join, smoothing and shortcut of one connection (of the growth kernel, or a
         Reeds-Shepp ``expansion``): (path, unsmoothed path)."""
-        s = self.settings
         if expansion is not None:
-            path, unsmoothed = self._expanded(tree, expansion, stats), None
-        else:
-            rrt_part, line, at = self._rrt_part(tree, found, stats)
-            path, unsmoothed = self._smoothed(rrt_part, line, at, stats)
-        if s.method == "model" and s.shortcut.enabled and not budget.passed():
-            with stats.timed("shortcut_time_s"):
-                path = self._shortcut(path, stats)
-        return path, unsmoothed
+            return self._expansion_path(tree, expansion, stats), None
+        rrt_part, line, at = self._rrt_part(tree, found, stats)
+        path, unsmoothed = self._smoothed(rrt_part, line, at, stats)
+        return self._shortcut_in_time(path, stats), unsmoothed
 
-    def _shortcut(self, path: Path, stats: PlannerStats) -> Path:
-        """``path`` with its cheapest Reeds-Shepp shortcut into the target tree, if one beats it."""
+    def _shortcut_in_time(self, path: Path, stats: PlannerStats) -> Path:
+        """:meth:`_shortcut` where the settings ask for it and the deadline leaves time, at the
+        words' turning radius and (stop rules but the early one) at each of ``timed_scales``: the
+        quickest to drive by the trajectory stage is kept (a tighter radius makes shorter paths, a
+        wider one lower steering, which the steering-rate limit drives faster)."""
+        s = self.settings
+        if not (s.method == "model" and s.shortcut.enabled) or budget.passed():
+            return path
+        with stats.timed("shortcut_time_s"):
+            before = replace(stats)
+            best = self._shortcut(path, stats, s.shortcut.radius_scale)
+            for k in s.shortcut.timed_scales if s.trajectory.enabled and s.stop != "early" else ():
+                if budget.passed():
+                    break
+                cand = replace(before)
+                other = self._shortcut(path, cand, k)
+                if self._quicker(other, best, cand):
+                    best = other
+                    for name in ("shortcut_from", "shortcut_tightened", "exit_used"):
+                        setattr(stats, name, getattr(cand, name))
+        return best
+
+    def _expansion_path(self, tree: RRTArrays, expansion: tuple, stats: PlannerStats) -> Path:
+        """The quicker to drive, after the shortcut, of the expansion's raw RRT branch with its word
+        and the branch smoothed with a word of its own (:meth:`_expanded`)."""
+        best, ent, spent = None, self.entries, stats.shortcut_time_s
+        for path, word in self._expanded(tree, expansion):
+            cand = replace(stats)
+            cand.connected_line, cand.connected_index = int(ent.line[word.entry]), int(ent.index[word.entry])
+            cand.exit_used = cand.connected_line < 0
+            path = self._shortcut_in_time(path, cand)
+            spent += cand.shortcut_time_s - stats.shortcut_time_s
+            if best is None or self._quicker(path, best[0], cand):
+                best = path, cand
+        path, cand = best
+        vars(stats).update(vars(cand))
+        stats.shortcut_time_s = spent  # both candidates' searches
+        return path
+
+    def _shortcut(self, path: Path, stats: PlannerStats, scale: float) -> Path:
+        """``path`` with its cheapest Reeds-Shepp shortcut into the target tree, if one beats it, its
+        words at ``scale`` times the least turning radius."""
         s, v = self.settings, self.local.vehicle
+        s = replace(s, shortcut=replace(s.shortcut, radius_scale=scale))
         n_rrt = int(np.count_nonzero(path.source == SOURCE_RRT))
         models = self._margins()
         found = shortcut.search(path, n_rrt, self.tree_entries, models, v, s.shortcut, s.cost)
@@ -735,10 +778,21 @@ class ParkingPlanner:
         return ta is not None and (tb is None or ta.duration < tb.duration)
 
     def _timed(self, path: Path, stats: PlannerStats) -> Trajectory | None:
-        """The trajectory stage on ``path`` (goal frame), if the settings ask for it."""
+        """The trajectory stage on ``path`` (goal frame), if the settings ask for it. A path timed
+        already in this plan (compared by :meth:`_quicker`) is not timed again: its trajectory and
+        the stage's time then are returned (``_timings``, emptied by each plan)."""
         s = self.settings
+        known = self._timings.get(id(path))
+        if known is not None and known[0] is path:
+            stats.trajectory_time_s += known[2]
+            return known[1]
         arrival = Arrival(self.local.parked_poses(), s.goal_tolerance_xy, s.goal_tolerance_yaw)
-        return timed_trajectory(path, self.checker.model, self.local.vehicle, s.trajectory, stats, arrival)
+        before = stats.trajectory_time_s
+        tr = timed_trajectory(path, self.checker.model, self.local.vehicle, s.trajectory, stats, arrival)
+        if s.trajectory.enabled:
+            # the entry holds the path, so no other path of this plan can have its id
+            self._timings[id(path)] = (path, tr, stats.trajectory_time_s - before)
+        return tr
 
     def _growth_params(self) -> GrowthParams:
         s = self.settings
@@ -818,8 +872,9 @@ class ParkingPlanner:
         hard = self.checker.model
         return hard._replace(body=hard.body + np.array([0.0, 0.0, 0.0, self.settings.soft_margin])), hard
 
-    def _expanded(self, tree: RRTArrays, expansion: tuple, stats: PlannerStats) -> Path:
-        """The RRT branch to the expanded node, its Reeds-Shepp word and the target line's rest."""
+    def _expanded(self, tree: RRTArrays, expansion: tuple) -> list[tuple[Path, shortcut.Found]]:
+        """The RRT branch to the expanded node with its Reeds-Shepp word and the entry's rest, and
+        (where smoothing finds one) the branch smoothed with a word of its own: (path, word) each."""
         node, word = expansion
         idx = tree.branch(node)
         nodes, v = tree.nodes, self.local.vehicle
@@ -827,10 +882,31 @@ class ParkingPlanner:
         n = len(idx) - 1
         branch = Path(poses=nodes.poses[idx].copy(), directions=nodes.direction[idx[1:]].astype(np.int64),
                       steering=np.arctan(kap * v.wheelbase), source=np.full(n, SOURCE_RRT))  # fmt: skip
-        ent, j = self.entries, word.entry
-        stats.connected_line, stats.connected_index = int(ent.line[j]), int(ent.index[j])
-        stats.exit_used = stats.connected_line < 0
-        return shortcut.apply(branch, word._replace(at=n), ent, v)
+        word = word._replace(at=n)
+        found = [(shortcut.apply(branch, word, self.entries, v), word)]
+        smoothed = self._smoothed_branch(branch) if n > 1 else None
+        return found + ([smoothed] if smoothed is not None else [])
+
+    def _smoothed_branch(self, branch: Path) -> tuple[Path, shortcut.Found] | None:
+        """An expansion's RRT branch smoothed like an RRT part (Algorithm 4 and the cusp pass, towards
+        its last pose), then a fresh word from its end, or from a pose before it, into the entries.
+
+        The word is searched again because the smoothed branch arrives only within the goal
+        tolerance of the expanded node, and the exit (and a tree line) is never moved rigidly."""
+        s, v, mo = self.settings, self.local.vehicle, self.motions
+        if not s.smooth or budget.passed():
+            return None
+        kap = np.tan(branch.steering) / v.wheelbase
+        raw, end = (branch.poses, branch.directions, kap), branch.poses[-1]
+        tol = (s.goal_tolerance_xy, s.goal_tolerance_yaw)
+        sp, sd, sk, _ = smooth(self.checker.model, mo, raw, branch.n_steps, end, tol, s.smoothing)
+        head = _path(v, sp, sd, sk, np.full(len(sd), SOURCE_RRT))
+        back = np.arange(head.n_steps, -1, -s.shortcut.every)[: s.shortcut.max_from]  # the end first
+        hit = shortcut.expand(head.poses[back], self.entries, self._margins(), v, s.shortcut, s.cost)
+        if hit is None:
+            return None
+        word = hit[1]._replace(at=int(back[hit[0]]))
+        return shortcut.apply(head, word, self.entries, v), word
 
     def _rrt_part(self, tree: RRTArrays, found: Found, stats: PlannerStats):
         """Backtracking: the RRT's motions from the start to the connected node, with a tracking

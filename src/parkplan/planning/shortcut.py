@@ -27,7 +27,7 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
-from parkplan.checks import flag, integer, positive, setting, validate
+from parkplan.checks import each, flag, integer, positive, setting, validate
 from parkplan.geometry.collision import CollisionModel, arcs_free
 from parkplan.geometry.poses import wrap
 from parkplan.geometry.reeds_shepp import (
@@ -73,6 +73,12 @@ class ShortcutSettings:
         analytic expansion is (0: never).
     radius_scale : float
         The words' turning radius, in units of the car's least turning radius (>= 1).
+    timed_scales : tuple of float
+        Further turning radii (same units, each >= 1) at which the planner runs the shortcut and
+        its tightening again; each result is timed by the trajectory stage and the quickest to
+        drive is kept. Empty, with the stage off, or with the early stop rule (the fastest
+        answer): ``radius_scale`` alone. Each scale costs a shortcut and a stage run, about 5 ms
+        on the built-in lots (docs/PERFORMANCE.md).
     probe : float
         Spacing [m] of the cheap pose test that runs before a word's motion-by-motion test.
     """
@@ -85,14 +91,15 @@ class ShortcutSettings:
     expand_nodes: int = setting(16, integer(0))
     max_tightened: int = setting(16, integer(0))
     radius_scale: float = setting(1.25, positive)
+    timed_scales: tuple[float, ...] = setting((1.0, 1.5), each(positive))
     probe: float = setting(0.5, positive)
 
     def __post_init__(self) -> None:
         validate(self)
-        if self.radius_scale < 1.0:
-            raise ValueError(
-                f"radius_scale: must be at least 1 (the car turns no tighter), got {self.radius_scale!r}"
-            )
+        scales = [("radius_scale", self.radius_scale)] + [("timed_scales", k) for k in self.timed_scales]
+        for name, scale in scales:
+            if scale < 1.0:
+                raise ValueError(f"{name}: must be at least 1 (the car turns no tighter), got {scale!r}")
 
 
 class Entries(NamedTuple):
