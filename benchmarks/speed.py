@@ -4,10 +4,11 @@ For each scenario and rule: ``--trials`` seeded plans on one prepared problem
 (:class:`parkplan.planning.planner.ParkingPlanner`: the collision model and target tree are built once, as
 the imagination of the paper is, per parking problem), timing each ``plan(seed)`` call (search plus
 smoothing, the trajectory stage turned off) in CPU time, and separately the one-off preparation;
-then the same seeds with the trajectory stage on (the default settings): the plan's CPU time less the
-final stage's own time (``stats.trajectory_time_s``, wall clock), which includes the shortcut's timed
-turning radii (``ShortcutSettings.timed_scales``: each candidate is timed by the stage), and the
-stage's time, the last two columns. Prints medians and 95th percentiles in milliseconds. Run:
+then the same seeds with the trajectory stage on (the default settings): the planner's own
+``stats.total_time_s`` (wall clock, everything but the final stage; it includes the shortcut's timed
+turning radii, ``ShortcutSettings.timed_scales``, whose candidates the stage times) and the final
+stage's ``stats.trajectory_time_s``, the last two columns. Prints medians and 95th percentiles in
+milliseconds. Run:
 ``python benchmarks/speed.py [--trials 200] [--methods model,rrt] [--stops early] [--scenarios parallel]``.
 """
 
@@ -39,9 +40,8 @@ def measure(name: str, method: str, stop: str, trials: int) -> dict:
     timed = ParkingPlanner(builtin_scenario(name), PlannerSettings(method=method, stop=stop))
     stage, with_stage = [], []
     for seed in range(trials):
-        t = time.process_time()
         r = timed.plan(seed)
-        with_stage.append(time.process_time() - t - r.stats.trajectory_time_s)
+        with_stage.append(r.stats.total_time_s)
         stage.append(r.stats.trajectory_time_s)
     return {"prepare_ms": 1e3 * prepare, "median_ms": 1e3 * float(np.median(times)),
             "stage_ms": 1e3 * float(np.median(stage)), "stage_p95_ms": 1e3 * float(np.percentile(stage, 95)),
@@ -59,7 +59,7 @@ def main() -> None:
     args = ap.parse_args()
     warm_up()  # load the kernels first, so that the first problem's preparation does not include it
     print("| scenario | method | stop | success | median steps | median [ms] | p95 [ms] | prepare [ms] "
-          "| with the stage: planning, median (p95) [ms] | trajectory stage, median (p95) [ms] |")
+          "| with the stage: total, wall, median (p95) [ms] | trajectory stage, median (p95) [ms] |")
     print("|---|---|---|---|---|---|---|---|---|---|")
     for method in args.methods.split(","):
         for stop in args.stops.split(","):

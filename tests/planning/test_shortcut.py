@@ -17,6 +17,7 @@ from parkplan.planning import shortcut
 from parkplan.planning.cost import CostSettings, path_cost, run_time
 from parkplan.planning.planner import ParkingPlanner, PlannerSettings
 from parkplan.planning.shortcut import ShortcutSettings
+from parkplan.trajectory.stage import TrajectorySettings
 from parkplan.verify import verify_result, verify_trajectory
 from parkplan.world.lots import builtin_scenario
 from parkplan.world.result import SOURCE_SHORTCUT, Path, PlanResult, PlanStats, Status
@@ -132,6 +133,7 @@ def test_the_shortcut_keeps_the_soft_margin_where_the_lot_allows() -> None:
         hard = ParkingPlanner(sc, PlannerSettings(soft_margin=0.0, shortcut=one)).plan(seed)
         assert verify_result(sc, soft).min_clearance >= 0.15 > 0.1 > verify_result(sc, hard).min_clearance
         assert soft.path.length >= hard.path.length
+        assert verify_result(sc, ParkingPlanner(sc).plan(seed)).min_clearance >= 0.15  # the defaults too
 
 
 @pytest.mark.parametrize("name", LOTS)
@@ -226,6 +228,11 @@ def test_timed_radii_keep_the_quickest_and_only_where_asked() -> None:
         np.testing.assert_array_equal(a.path.poses, b.path.poses)
     if TPCAP_DIR.is_dir():
         assert faster >= 1  # case 17: the least radius's word is seconds quicker
+    # with the stage off nothing times the candidates: the default radius alone
+    off = TrajectorySettings(enabled=False)
+    a = ParkingPlanner(sc, PlannerSettings(trajectory=off)).plan(0)
+    b = ParkingPlanner(sc, replace(one, trajectory=off)).plan(0)
+    np.testing.assert_array_equal(a.path.poses, b.path.poses)
 
 
 @pytest.mark.parametrize("bad", [(0.9,), (1.0, -2.0), (float("nan"),)])

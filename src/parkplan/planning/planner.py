@@ -95,6 +95,7 @@ from parkplan.geometry.collision import CollisionChecker, arcs_free
 from parkplan.geometry.poses import compose, mover
 from parkplan.geometry.pursuit import motions, within
 from parkplan.geometry.replay import replay
+from parkplan.geometry.vehicle import Vehicle
 from parkplan.planning import cusp_repair, shortcut
 from parkplan.planning.connection import Found, no_connection
 from parkplan.planning.cost import CostSettings, path_cost
@@ -110,7 +111,7 @@ from parkplan.world.classify import ClassifySettings, SlotClass, classify
 from parkplan.world.frames import express_in, path_to_frame, poses_from, poses_to
 from parkplan.world.result import SOURCE_RRT, SOURCE_TREE, Path, PlanResult, PlanStats, SearchTree, Status
 from parkplan.world.scenario import Scenario
-from parkplan.world.trajectory import Trajectory
+from parkplan.world.trajectory import Trajectory, arc_lengths, duration_lower_bound
 
 METHODS = ("model", "rrt")
 STOP_RULES = ("paper", "early", "anytime")
@@ -243,7 +244,9 @@ class PlannerStats(PlanStats):
         What the cusp repair did, where it ran; ``repair_time_s`` its time (in ``smooth_time_s``).
     shortcut_from : int or None
         The pose of the smoothed path from which a Reeds-Shepp shortcut replaced the rest (0: the
-        start; None: none was cheaper); ``shortcut_time_s`` the search's time (in ``smooth_time_s``).
+        start; None: none was cheaper); ``shortcut_time_s`` the search's time (in ``smooth_time_s``),
+        with the trajectory-stage runs that compare the timed turning radii
+        (:class:`~parkplan.planning.shortcut.ShortcutSettings`).
     shortcut_tightened : int
         Stretches of the path then replaced by cheaper words (:func:`parkplan.planning.shortcut.tighten`).
     path_cost : float or None
@@ -342,7 +345,6 @@ class ParkingPlanner:
     ) -> None:
         s = self.settings = settings or PlannerSettings()
         check_trajectory_limits(scenario.vehicle, s.trajectory)
-        self._timings: dict[int, tuple[Path, Trajectory | None, float]] = {}  # see _timed
         self.stats = PlannerStats(method=s.method, stop=s.stop)  # what every plan of it starts from
         deadline = budget.deadline_in(s.time_limit_s) if _deadline is None else _deadline
         with self.stats.timed("prepare_time_s"), budget.until(deadline):
@@ -612,12 +614,6 @@ class ParkingPlanner:
             return self._plan_in_time(seed, started)
 
     def _plan_in_time(self, seed: int | np.random.Generator | None, started: float) -> PlanResult:
-        try:
-            return self._plan_once(seed, started)
-        finally:
-            self._timings.clear()  # the paths timed in this plan
-
-    def _plan_once(self, seed: int | np.random.Generator | None, started: float) -> PlanResult:
         rng = _rng(seed)  # checked first, whatever the outcome
         stats = replace(self.stats, started=started, rrt_steps=0, tree_nodes=1)
         bad_pose = self.invalid is not None and self.invalid[0] in (Status.INVALID_START, Status.INVALID_GOAL)
@@ -694,49 +690,59 @@ class ParkingPlanner:
         """Backtracking, join, smoothing and shortcut of one connection (of the growth kernel, or a
         Reeds-Shepp ``expansion``): (path, unsmoothed path)."""
         if expansion is not None:
-            return self._expansion_path(tree, expansion, stats), None
+            return self._expansion_path(tree, expansion, stats)
         rrt_part, line, at = self._rrt_part(tree, found, stats)
         path, unsmoothed = self._smoothed(rrt_part, line, at, stats)
         return self._shortcut_in_time(path, stats), unsmoothed
 
     def _shortcut_in_time(self, path: Path, stats: PlannerStats) -> Path:
         """:meth:`_shortcut` where the settings ask for it and the deadline leaves time, at the
-        words' turning radius and (stop rules but the early one) at each of ``timed_scales``: the
-        quickest to drive by the trajectory stage is kept (a tighter radius makes shorter paths, a
-        wider one lower steering, which the steering-rate limit drives faster)."""
+        words' turning radius and, with the trajectory stage on and a stop rule other than the
+        early one, at each of ``timed_scales``: the quickest to drive by the stage is kept (a
+        tighter radius makes shorter paths, a wider one lower steering, which the steering-rate
+        limit lets the car drive faster)."""
         s = self.settings
         if not (s.method == "model" and s.shortcut.enabled) or budget.passed():
             return path
         with stats.timed("shortcut_time_s"):
             before = replace(stats)
             best = self._shortcut(path, stats, s.shortcut.radius_scale)
-            for k in s.shortcut.timed_scales if s.trajectory.enabled and s.stop != "early" else ():
+            scales = [k for k in s.shortcut.timed_scales if k != s.shortcut.radius_scale]
+            if not (s.trajectory.enabled and s.stop != "early" and scales) or budget.passed():
+                return best
+            scratch = replace(before)  # the comparisons' stage runs count as shortcut time
+            timed = self._timed(best, scratch)
+            for k in scales:
                 if budget.passed():
                     break
                 cand = replace(before)
                 other = self._shortcut(path, cand, k)
-                if self._quicker(other, best, cand):
-                    best = other
+                quicker = self._quicker_than(other, timed, scratch)
+                if quicker is not None:
+                    best, timed = other, quicker
                     for name in ("shortcut_from", "shortcut_tightened", "exit_used"):
                         setattr(stats, name, getattr(cand, name))
         return best
 
-    def _expansion_path(self, tree: RRTArrays, expansion: tuple, stats: PlannerStats) -> Path:
+    def _expansion_path(self, tree: RRTArrays, expansion: tuple,
+                        stats: PlannerStats) -> tuple[Path, Path | None]:  # fmt: skip
         """The quicker to drive, after the shortcut, of the expansion's raw RRT branch with its word
-        and the branch smoothed with a word of its own (:meth:`_expanded`)."""
+        and the branch smoothed with a word of its own (:meth:`_expanded`): (path, the raw branch
+        with its word where the smoothed one was kept, else None)."""
         best, ent, spent = None, self.entries, stats.shortcut_time_s
-        for path, word in self._expanded(tree, expansion):
+        found = self._expanded(tree, expansion)
+        for i, (path, word) in enumerate(found):
             cand = replace(stats)
             cand.connected_line, cand.connected_index = int(ent.line[word.entry]), int(ent.index[word.entry])
             cand.exit_used = cand.connected_line < 0
             path = self._shortcut_in_time(path, cand)
             spent += cand.shortcut_time_s - stats.shortcut_time_s
             if best is None or self._quicker(path, best[0], cand):
-                best = path, cand
-        path, cand = best
+                best = path, cand, i
+        path, cand, i = best
         vars(stats).update(vars(cand))
         stats.shortcut_time_s = spent  # both candidates' searches
-        return path
+        return path, (found[0][0] if i > 0 else None)
 
     def _shortcut(self, path: Path, stats: PlannerStats, scale: float) -> Path:
         """``path`` with its cheapest Reeds-Shepp shortcut into the target tree, if one beats it, its
@@ -749,7 +755,7 @@ class ParkingPlanner:
         if found is not None:
             stats.shortcut_from = found.at
             path = shortcut.apply(path, found, self.tree_entries, v)
-        word = self._exit_word(path) if self.exit is not None and not stats.exit_used else None
+        word = self._exit_word(path, s) if self.exit is not None and not stats.exit_used else None
         path, stats.shortcut_tightened = shortcut.tighten(path, *models, v, s.shortcut, s.cost)
         if word is not None:
             other, tightened = shortcut.tighten(word[1], *models, v, s.shortcut, s.cost)
@@ -758,10 +764,10 @@ class ParkingPlanner:
                 stats.shortcut_from, stats.exit_used = word[0], True
         return path
 
-    def _exit_word(self, path: Path) -> tuple[int, Path] | None:
-        """The cheapest word from a pose of ``path`` into the driver's exit, from poses all along it
-        (a shuffle may begin anywhere): (the pose, the path it gives), or None."""
-        s, v = self.settings, self.local.vehicle
+    def _exit_word(self, path: Path, s: PlannerSettings) -> tuple[int, Path] | None:
+        """The cheapest word (``s.shortcut``'s radius) from a pose of ``path`` into the driver's exit,
+        from poses all along it (a shuffle may begin anywhere): (the pose, the path it gives)."""
+        v = self.local.vehicle
         n = path.n_steps
         spread = replace(s.shortcut, every=max(1, math.ceil(n / s.shortcut.max_from)))
         found = shortcut.search(path, n, self.exit_entries, self._margins(), v, spread, s.cost)
@@ -769,30 +775,29 @@ class ParkingPlanner:
 
     def _quicker(self, a: Path, b: Path, stats: PlannerStats) -> bool:
         """Is ``a`` quicker to drive than ``b``: the trajectory stage's durations (a path without a
-        trajectory never is), or without the stage the path costs."""
+        trajectory never is), or without the stage or past the deadline the path costs. ``a`` is
+        not timed where its gear runs alone, rest to rest at the speed and acceleration limits,
+        take longer than ``b``'s trajectory (the stage's steering pass moves that bound by 0.2 % at
+        most on the built-in lots and TPCAP cases; ``_BOUND_SLACK`` leaves 1 %)."""
         s, v = self.settings, self.local.vehicle
-        if not s.trajectory.enabled:
+        if not s.trajectory.enabled or budget.passed():
             return path_cost(a, v, s.cost) < path_cost(b, v, s.cost)
         scratch = replace(stats)
-        ta, tb = self._timed(a, scratch), self._timed(b, scratch)
-        return ta is not None and (tb is None or ta.duration < tb.duration)
+        tb = self._timed(b, scratch)
+        return self._quicker_than(a, tb, scratch) is not None
+
+    def _quicker_than(self, a: Path, tb: Trajectory | None, scratch: PlannerStats) -> Trajectory | None:
+        """``a``'s trajectory if it is quicker to drive than ``tb`` (None: ``b`` has none), else None."""
+        if tb is not None and _runs_bound(a, self.local.vehicle) * _BOUND_SLACK >= tb.duration:
+            return None  # a cannot be quicker: no need to time it
+        ta = self._timed(a, scratch)
+        return ta if ta is not None and (tb is None or ta.duration < tb.duration) else None
 
     def _timed(self, path: Path, stats: PlannerStats) -> Trajectory | None:
-        """The trajectory stage on ``path`` (goal frame), if the settings ask for it. A path timed
-        already in this plan (compared by :meth:`_quicker`) is not timed again: its trajectory and
-        the stage's time then are returned (``_timings``, emptied by each plan)."""
+        """The trajectory stage on ``path`` (goal frame), if the settings ask for it."""
         s = self.settings
-        known = self._timings.get(id(path))
-        if known is not None and known[0] is path:
-            stats.trajectory_time_s += known[2]
-            return known[1]
         arrival = Arrival(self.local.parked_poses(), s.goal_tolerance_xy, s.goal_tolerance_yaw)
-        before = stats.trajectory_time_s
-        tr = timed_trajectory(path, self.checker.model, self.local.vehicle, s.trajectory, stats, arrival)
-        if s.trajectory.enabled:
-            # the entry holds the path, so no other path of this plan can have its id
-            self._timings[id(path)] = (path, tr, stats.trajectory_time_s - before)
-        return tr
+        return timed_trajectory(path, self.checker.model, self.local.vehicle, s.trajectory, stats, arrival)
 
     def _growth_params(self) -> GrowthParams:
         s = self.settings
@@ -900,6 +905,8 @@ class ParkingPlanner:
         raw, end = (branch.poses, branch.directions, kap), branch.poses[-1]
         tol = (s.goal_tolerance_xy, s.goal_tolerance_yaw)
         sp, sd, sk, _ = smooth(self.checker.model, mo, raw, branch.n_steps, end, tol, s.smoothing)
+        if budget.passed():  # no word search starts after the deadline
+            return None
         head = _path(v, sp, sd, sk, np.full(len(sd), SOURCE_RRT))
         back = np.arange(head.n_steps, -1, -s.shortcut.every)[: s.shortcut.max_from]  # the end first
         hit = shortcut.expand(head.poses[back], self.entries, self._margins(), v, s.shortcut, s.cost)
@@ -1059,6 +1066,19 @@ def plan(
     started = time.perf_counter()
     s = settings or PlannerSettings()
     return ParkingPlanner(scenario, s, checker, _deadline=started + s.time_limit_s)._plan(seed, started)
+
+
+_BOUND_SLACK = 0.99  # see ParkingPlanner._quicker
+
+
+def _runs_bound(path: Path, v: Vehicle) -> float:
+    """The least time [s] of ``path``'s gear runs, each from rest to rest at ``v``'s speed and
+    acceleration limits (:func:`~parkplan.world.trajectory.duration_lower_bound`)."""
+    if path.n_steps == 0:
+        return 0.0
+    cuts = np.flatnonzero(np.diff(path.directions)) + 1
+    runs = np.add.reduceat(arc_lengths(path.poses), np.concatenate(([0], cuts)))
+    return duration_lower_bound(runs, v.max_speed, v.max_accel)
 
 
 def _path(v, poses, dirs, kap, source) -> Path:

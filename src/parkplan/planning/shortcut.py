@@ -77,8 +77,8 @@ class ShortcutSettings:
         Further turning radii (same units, each >= 1) at which the planner runs the shortcut and
         its tightening again; each result is timed by the trajectory stage and the quickest to
         drive is kept. Empty, with the stage off, or with the early stop rule (the fastest
-        answer): ``radius_scale`` alone. Each scale costs a shortcut and a stage run, about 5 ms
-        on the built-in lots (docs/PERFORMANCE.md).
+        answer): ``radius_scale`` alone. Each scale costs a shortcut and a stage run: on the
+        built-in lots the two of the default double the planning time (docs/PERFORMANCE.md).
     probe : float
         Spacing [m] of the cheap pose test that runs before a word's motion-by-motion test.
     """
