@@ -91,6 +91,20 @@ def test_the_planner_parks_in_a_slot_whose_target_tree_has_no_line() -> None:
     np.testing.assert_allclose(result.path.poses[-inside:], planner.exit.path.poses[-inside:], atol=1e-9)
 
 
+@pytest.mark.parametrize("kwargs", [{"aisle_width": 3.5}, {"slot_angle_deg": 75.0}], ids=["narrow", "75deg"])
+def test_an_echelon_exit_stands_in_for_the_trees_search(kwargs: dict) -> None:
+    # Echelon slots whose one-move lines all meet the far side of the aisle: the driver's exit is
+    # found and the tree's whole-motion search (seconds, its whole node budget) is not run.
+    sc = parkplan.echelon_lot(**kwargs)
+    planner = ParkingPlanner(sc)
+    assert planner.exit is not None and planner.stats.target_strategy == "single"
+    assert not any(line.complete for line in planner.target.lines)
+    for seed in range(2):
+        result = planner.plan(seed)
+        assert result.success, result.stats.stop_reason
+        assert parkplan.verify_result(sc, result).ok and parkplan.verify_trajectory(sc, result.trajectory).ok
+
+
 def test_an_exit_is_searched_only_where_the_slot_is_tight() -> None:
     result = parkplan.plan(parkplan.parallel_lot(), PlannerSettings(trajectory=NO_TRAJECTORY), seed=0)
     assert result.stats.exit_moves is None and result.stats.exit_time_s == 0.0

@@ -552,15 +552,16 @@ class ParkingPlanner:
 
     def _built_tree(self, parked: np.ndarray) -> tuple[TargetTree, ExitLine | None, bool]:
         """The slot's target tree, the driver's exit, and whether that was searched for here. In a
-        parallel slot where the one-move strategy and the shuffle give no complete line, the exit
-        comes first, and only where there is none the tree's search too (perpendicular, echelon
+        parallel or echelon slot where the one-move strategy and the shuffle give no complete line,
+        the exit comes first, and only where there is none the tree's search too (perpendicular
         and open searches also find turns and escapes away from the slot, which the exit does not
-        look for)."""
+        look for: TPCAP case 19's turn-round lines)."""
         s, v, kind = self.settings, self.local.vehicle, self.slot.kind
         model, exits = self.checker.model, self.slot.exits
-        if kind != "parallel":
+        if kind not in ("parallel", "echelon"):
             return build_tree(kind, model, v, parked, s.tree, exits=exits, shuffle=True), None, False
-        # A parallel tree's search leaves the slot as the exit does, in whole 0.1 m motions.
+        # There the tree's search leaves the slot as the exit does, in whole 0.1 m motions, and
+        # where the aisle blocks every fixed-angle run (a narrow one) it fills its whole budget.
         tree = build_tree(kind, model, v, parked, s.tree, exits=self.slot.exits, shuffle=True, search=False)
         if any(line.complete for line in tree.lines):
             return tree, None, False

@@ -48,11 +48,13 @@ they work for any goal a user describes:
   lines and the turning search (151,892 poses; it turns at the aisle's open far end, 1-2 cusps)
   52 more: 99 lines, 1,980 nodes; 20 of 20 seeds plan (median 0.24 s CPU, 75 m, 6 cusps) against
   3 of 5 (2.7 s, 50 m, 37 cusps). Where no turn is free (``lots.echelon_lot`` with a 3.5 m
-  aisle, whose tree also comes from the search) the second search adds nothing and costs its
+  aisle, where the tree's search is asked for directly) the second search adds nothing and costs its
   ``search_max_nodes`` (about 1 s); the paper's trees (no fallback) never run it.
-  In a parallel slot the planner asks for the search only where its driver's exit
+  In a parallel or echelon slot the planner asks for the search only where its driver's exit
   (:mod:`parkplan.planning.slot_exit`: moves of any length, tested at a finer resolution) finds
-  no way out; that exit leaves the slot in far fewer moves than these whole-motion lines.
+  no way out; that exit leaves the slot in far fewer moves than these whole-motion lines, and
+  where the aisle blocks the fixed-angle runs (the 3.5 m echelon aisle above) it is found in
+  milliseconds where the search spent 8-9 s.
 
 Choices where the paper is silent (all in :class:`TreeSettings`): each line's fixed-angle part is
 ``line_length`` (10 m) long with its 20 nodes evenly along it (0.5 m apart), so the outer nodes lie
