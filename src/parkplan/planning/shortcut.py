@@ -380,57 +380,160 @@ def tighten(path: Path, soft: CollisionModel, hard: CollisionModel, vehicle: Veh
     the end are ranked by the whole path's cost and tested; the first free one cheaper than the path
     is spliced in, and the search goes on where it ends, for at most ``max_tightened`` words.
     Words keep the soft margin (model ``soft``); where the stretch a word replaces already comes
-    nearer than that (in a tight slot), the hard margin (``hard``) is enough.
+    nearer than that (in a tight slot), the hard margin (``hard``) is enough, if the word saves
+    direction changes (:func:`_tighten_kernel`).
     """
-    q = _Query(None, (soft,), vehicle, vehicle.min_turning_radius * settings.radius_scale, settings, cost)
-    k, done, at, plain, state = settings.every, 0, 0, 0, None
-    close_steps = ~_motions_free(soft, path, vehicle)  # motions nearer than the soft margin
-    while at < path.n_steps - 1 and done < settings.max_tightened:
-        if state is None:  # the path changed
-            cusps = np.flatnonzero(np.diff(path.directions)) + 1
-            state = _runs(path, vehicle, cost), np.concatenate(([0], np.cumsum(close_steps))), cusps
-        runs, near, cusps = state
-        ahead = (np.arange(at + 2, path.n_steps, k), cusps[cusps > at + 1], [path.n_steps])
-        later = np.unique(np.concatenate(ahead))
-        ent = Entries(path.poses[later], np.zeros(len(later), dtype=np.int64), runs.tail[later])
-        head, pose = runs.head[at], path.poses[at]
-        found = _cheapest(q._replace(ent=ent), at, pose, head, np.arange(len(later)), runs.cost)
+    s = settings
+    close = ~_motions_free(soft, path, vehicle)  # motions nearer than the soft margin
+    plan = (np.ascontiguousarray(path.poses, dtype=float), path.directions.astype(np.int64),
+            np.ascontiguousarray(path.steering, dtype=float), path.source.astype(np.int64),
+            close)  # fmt: skip
+    word = (vehicle.min_turning_radius * s.radius_scale, float(vehicle.wheelbase), float(vehicle.step),
+            float(s.probe), int(s.max_checks))  # fmt: skip
+    limits = (int(s.every), int(s.max_from), int(s.max_tightened))
+    weights = np.array([cost.time_weight, cost.gear_weight])
+    poses, dirs, steer, source, done = _tighten_kernel(soft, hard, plan, word, limits, rates(vehicle, cost),
+                                                       weights)  # fmt: skip
+    return Path(poses=poses, directions=dirs, steering=steer, source=source), int(done)
+
+
+@njit(cache=True)
+def _step_lengths(poses: np.ndarray) -> np.ndarray:
+    """:func:`parkplan.world.trajectory.arc_lengths`, in the kernel."""
+    n = poses.shape[0] - 1
+    out = np.empty(n)
+    for i in range(n):
+        chord = math.hypot(poses[i + 1, 0] - poses[i, 0], poses[i + 1, 1] - poses[i, 1])
+        d = poses[i + 1, 2] - poses[i, 2]
+        half = 0.5 * abs(math.atan2(math.sin(d), math.cos(d)))
+        out[i] = chord * (half / math.sin(max(half, 1e-12)) if half > 1e-9 else 1.0)
+    return out
+
+
+@njit(cache=True)
+def _word_motions(kinds: np.ndarray, lens: np.ndarray, radius: float, step: float):
+    """:func:`~parkplan.geometry.reeds_shepp.word_motions`, in the kernel."""
+    m = np.zeros(kinds.shape[0], dtype=np.int64)
+    for p in range(kinds.shape[0]):
+        if abs(lens[p]) > TINY_PIECE:
+            m[p] = max(1, math.ceil(abs(lens[p]) / step - 1e-12))
+    kap, ds = np.empty(m.sum()), np.empty(m.sum())
+    q = 0
+    for p in range(kinds.shape[0]):
+        for _ in range(m[p]):
+            kap[q], ds[q] = kinds[p] / radius, lens[p] / m[p]
+            q += 1
+    return kap, ds
+
+
+@njit(cache=True)
+def _later_poses(at: int, n: int, every: int, cusps: np.ndarray) -> np.ndarray:
+    """The poses a word from pose ``at`` may end at: every ``every``-th from ``at + 2``, every
+    direction change after ``at + 1``, and the end, in order."""
+    mark = np.zeros(n + 1, dtype=np.bool_)
+    mark[at + 2 : n : every] = True
+    for c in cusps:
+        if c > at + 1:
+            mark[c] = True
+    mark[n] = True
+    return np.flatnonzero(mark)
+
+
+@njit(cache=True)
+def _tighten_kernel(soft, hard, plan, word, limits, rates_, weights):
+    """The loop of :func:`tighten` over the arrays of a path (poses, directions, steering, source,
+    motions nearer than the soft margin): the new arrays and the words spliced in."""
+    poses, dirs, steer, source, close = plan
+    radius, wheelbase, step, probe, max_checks = word
+    every, max_from, max_tightened = limits
+    done, at, plain, changed = 0, 0, 0, True
+    head_runs, tail_runs = np.zeros((1, 5)), np.zeros((1, 5))
+    near, cusps, own = np.zeros(1, dtype=np.int64), np.zeros(0, dtype=np.int64), 0.0
+    while at < dirs.shape[0] - 1 and done < max_tightened:
+        n = dirs.shape[0]
+        if changed:  # the path changed
+            lengths = _step_lengths(poses)
+            head_runs = prefix_runs(dirs, lengths, steer, rates_)
+            tail_runs = suffix_runs(dirs, lengths, steer, rates_)
+            t0 = tail_runs[0]
+            own = weights[0] * (run_time(t0[1], rates_[0], rates_[1]) + t0[2]) + weights[1] * t0[3]
+            near = np.zeros(n + 1, dtype=np.int64)
+            near[1:] = np.cumsum(close)
+            cusps = np.flatnonzero(dirs[1:] != dirs[:-1]) + 1
+            changed = False
+        later = _later_poses(at, n, every, cusps)
+        ent_poses, ent_rest = poses[later], tail_runs[later]
+        x, y, yaw = poses[at, 0], poses[at, 1], poses[at, 2]
+        head = head_runs[at]
+        costs, owner, wd = _costs(x, y, yaw, np.arange(later.shape[0]), ent_poses, ent_rest, head, radius,
+                                  wheelbase, rates_, weights, own)  # fmt: skip
+        row, kinds, lens = -1, np.zeros(MAX_PIECES, dtype=np.int64), np.zeros(MAX_PIECES)
+        if costs.shape[0] > 0:
+            row, kinds, lens = _first_free(soft, x, y, yaw, ent_poses, costs, owner, wd, radius, step, probe,
+                                           max_checks)  # fmt: skip
+        entry = owner[row] if row >= 0 else -1
+        found_cost = costs[row] if row >= 0 else own
         hard_word = False
         # Stretches that break the soft margin already and hold a direction change: there a word with
         # the hard margin may do, if it saves direction changes.
-        turn = cusps[cusps > at]
-        close = np.flatnonzero((near[later] > near[at]) & (later > (turn[0] if len(turn) else path.n_steps)))
-        if len(close):
-            below = runs.cost if found is None else found.cost
-            tight = _cheapest(q._replace(ent=ent, models=(hard,)), at, pose, head, close, below)
-            if tight is not None and _changes(path, tight, int(later[tight.entry])) < path.cusps:
-                found, hard_word = tight, True
-        if found is None:
-            step = at + k if plain < settings.max_from - 1 else path.n_steps
-            plain += step == at + k
-            nxt = cusps[cusps > at]
-            at = min(step, int(nxt[0])) if len(nxt) else step
+        turn = n
+        for c in cusps:
+            if c > at:
+                turn = c
+                break
+        tight = np.flatnonzero((near[later] > near[at]) & (later > turn))
+        if tight.shape[0] > 0:
+            c2, o2, w2 = _costs(x, y, yaw, tight, ent_poses, ent_rest, head, radius, wheelbase, rates_,
+                                weights, found_cost)  # fmt: skip
+            if c2.shape[0] > 0:
+                r2, k2, l2 = _first_free(hard, x, y, yaw, ent_poses, c2, o2, w2, radius, step, probe,
+                                         max_checks)  # fmt: skip
+                if r2 >= 0 and _changes_with(dirs, at, later[o2[r2]], l2) < cusps.shape[0]:
+                    entry, kinds, lens, hard_word = o2[r2], k2, l2, True
+        if entry < 0:
+            nxt = at + every if plain < max_from - 1 else n
+            if nxt == at + every:
+                plain += 1
+            for c in cusps:
+                if c > at:
+                    nxt = min(nxt, c)
+                    break
+            at = nxt
             continue
-        j = int(later[found.entry])
-        new = _spliced(path, found, j, vehicle)
-        end = j + (new.n_steps - path.n_steps)  # the pose where the word ends
-        close_steps = np.concatenate((close_steps[:at], np.full(end - at, hard_word), close_steps[j:]))
-        path, state, at = new, None, end
+        j = later[entry]
+        kap, ds = _word_motions(kinds, lens, radius, step)
+        word_poses = replay_arcs(poses[at].copy(), kap, ds)[1:]
+        if word_poses.shape[0] > 0:
+            word_poses[-1, :] = poses[j]  # the word ends there exactly, up to rounding
+        poses = np.concatenate((poses[: at + 1], word_poses, poses[j + 1 :]))
+        word_dirs = np.where(ds > 0, 1, -1)
+        dirs = np.concatenate((dirs[:at], word_dirs, dirs[j:]))
+        steer = np.concatenate((steer[:at], np.arctan(kap * wheelbase), steer[j:]))
+        source = np.concatenate((source[:at], np.full(ds.shape[0], SOURCE_SHORTCUT), source[j:]))
+        end = j + (dirs.shape[0] - n)  # the pose where the word ends
+        close = np.concatenate((close[:at], np.full(end - at, hard_word), close[j:]))
+        at, changed = end, True
         done += 1
-    return path, done
+    return poses, dirs, steer, source, done
 
 
-def _changes(path: Path, found: Found, j: int) -> int:
-    """Direction changes of ``path`` with its poses ``found.at``..``j`` replaced by the word."""
-    word = np.sign(found.lengths[np.abs(found.lengths) > TINY_PIECE]).astype(np.int64)
-    signs = np.concatenate((path.directions[: found.at], word, path.directions[j:]))
-    return int(np.count_nonzero(np.diff(signs)))
-
-
-def _spliced(path: Path, found: Found, j: int, vehicle: Vehicle) -> Path:
-    """``path`` with its poses ``found.at``..``j`` replaced by the word."""
-    return splice(path, found, Path(path.poses[j:], path.directions[j:], path.steering[j:], path.source[j:]),
-                  vehicle)  # fmt: skip
+@njit(cache=True)
+def _changes_with(dirs: np.ndarray, at: int, j: int, lens: np.ndarray) -> int:
+    """Direction changes of a path of directions ``dirs`` with its poses ``at``..``j`` replaced by a
+    word of signed piece lengths ``lens``."""
+    changes, last = 0, 0
+    for d in dirs[:at]:
+        changes += last != 0 and d != last
+        last = d
+    for length in lens:
+        if abs(length) > TINY_PIECE:
+            d = 1 if length > 0 else -1
+            changes += last != 0 and d != last
+            last = d
+    for d in dirs[j:]:
+        changes += last != 0 and d != last
+        last = d
+    return changes
 
 
 def _motions_free(model: CollisionModel, path: Path, vehicle: Vehicle) -> np.ndarray:
