@@ -153,3 +153,20 @@ def test_a_replan_keeps_the_exit_while_it_is_free() -> None:
     r = planner.replan(sc.start, obstacles=[*sc.obstacles, far], seed=0)
     assert planner.exit is first
     assert r.success and parkplan.verify_result(replace(sc, obstacles=(*sc.obstacles, far)), r).ok
+
+
+def test_where_the_exit_alone_is_not_joined_the_trees_search_is_tried_too() -> None:
+    # Generated parallel lot 298 (seed 0): its exit stands in for the tree's search, but the RRT
+    # does not join the exit within its 50,000 steps; the tree's search lines then give a plan.
+    sc = parkplan.random_lots("parallel", 299, seed=0)[298]
+    planner = ParkingPlanner(sc)
+    assert planner.search_skipped and planner.lure and planner.exit is not None
+    first = planner.plan(0)
+    assert first.success, first.stats.stop_reason
+    assert "driver's exit alone" in first.stats.stop_reason
+    assert parkplan.verify_result(sc, first).ok and parkplan.verify_trajectory(sc, first.trajectory).ok
+    assert first.stats.target_strategy.startswith("search")
+    # the planner's own tree is what it was, and the same seed plans the same again
+    assert planner.lure and planner.stats.target_strategy == "single"
+    again = planner.plan(0)
+    np.testing.assert_array_equal(again.path.poses, first.path.poses)

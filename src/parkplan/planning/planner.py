@@ -469,6 +469,10 @@ class ParkingPlanner:
         )  # fmt: skip
         self.invalid: tuple[Status, str] | None = None
         self.target: TargetTree | None = None
+        self.search_skipped = False
+        self._with_search: dict | None = None  # the tree with its search, where built (_searched_again)
+        self._with_search_stats: dict = {}
+        self.exit_entries = self.motions = None
         if reuse is None:
             self.exit: ExitLine | None = None
         self.target_world: TargetTree | None = None
@@ -517,13 +521,19 @@ class ParkingPlanner:
         """Are the bodies at ``poses`` (goal frame) inside a bounds box (walls do not say so)?"""
         return not self.region.is_bounds or all(self.region.holds(self.local.vehicle, p) for p in poses)
 
-    def _prepare_tree(self, parked: np.ndarray, reuse: TargetTree | None = None) -> None:
+    def _prepare_tree(self, parked: np.ndarray, reuse: TargetTree | None = None,
+                      search: bool = False) -> None:  # fmt: skip
+        """The target tree and what the search joins (entries, the driver's exit), or why there is
+        nothing to join; ``search``: the tree's own search even where a driver's exit stands in for
+        it (:meth:`_searched_again`)."""
         s, v = self.settings, self.local.vehicle
         tree, exit_line, searched = None, None, False
+        self.search_skipped = False
         if reuse is not None:
             tree = _cut_tree(reuse, self.checker)
         elif self.slot is not None:
-            tree, exit_line, searched = self._built_tree(parked)
+            tree, exit_line, searched = self._built_tree(parked, search)
+            self.search_skipped = searched and exit_line is not None and not search
         self.target = tree or point_tree(self.local.goal)
         self.target_world = _tree_to_frame(self.target, self.frame)
         st = self.stats
@@ -550,7 +560,7 @@ class ParkingPlanner:
         else:
             self.motions = motions(v, s.steer_resolution)
 
-    def _built_tree(self, parked: np.ndarray) -> tuple[TargetTree, ExitLine | None, bool]:
+    def _built_tree(self, parked: np.ndarray, search: bool) -> tuple[TargetTree, ExitLine | None, bool]:
         """The slot's target tree, the driver's exit, and whether that was searched for here. In a
         parallel or echelon slot where the one-move strategy and the shuffle give no complete line,
         the exit comes first, and only where there is none the tree's search too (perpendicular
@@ -566,7 +576,7 @@ class ParkingPlanner:
         if any(line.complete for line in tree.lines):
             return tree, None, False
         exit_line = self._driver_exit(tree, parked, None)
-        if exit_line is None:
+        if exit_line is None or search:
             tree = build_tree(kind, model, v, parked, s.tree, exits=self.slot.exits, shuffle=True)
         return tree, exit_line, True
 
@@ -628,7 +638,37 @@ class ParkingPlanner:
                                             "has no line)")  # fmt: skip
             if found is not None:
                 return found
-        return self._search(rng, stats)
+        result = self._search(rng, stats)
+        if self.search_skipped and result.status is Status.STEP_BUDGET_EXHAUSTED and not budget.passed():
+            return self._searched_again(rng, stats, result)
+        return result
+
+    def _searched_again(self, rng: np.random.Generator, stats: PlannerStats, first: PlanResult) -> PlanResult:
+        """Where the driver's exit stood in for the tree's search and the RRT did not join it within
+        its steps: the tree's search too (built once per planner, kept apart from the tree every
+        plan starts with, so a seed plans the same whatever was planned before), and the RRT once
+        more, with its steps again and the time left. The first result if that fails too."""
+        mine = {name: getattr(self, name) for name in _TREE_STATE}
+        tree_stats = {name: getattr(self.stats, name) for name in _TREE_STATS}
+        try:
+            if self._with_search is None:
+                with stats.timed("tree_time_s"):
+                    self._prepare_tree(self.local.parked_poses(), search=True)
+                self._with_search = {name: getattr(self, name) for name in _TREE_STATE}
+                self._with_search_stats = {name: getattr(self.stats, name) for name in _TREE_STATS}
+            vars(self).update(self._with_search)
+            if self.invalid is not None or self.lure:
+                return first
+            again = replace(stats, **self._with_search_stats)
+            result = self._search(rng, again)
+            if not result.success:
+                return first
+            alone = f"{first.stats.stop_reason} into the driver's exit alone"
+            result.stats.stop_reason = f"{result.stats.stop_reason}, after {alone}"
+            return result
+        finally:
+            vars(self).update(mine)
+            vars(self.stats).update(tree_stats)
 
     def _parked_at_start(self) -> bool:
         """Is the start already within the goal tolerance of a parked pose (goal frame)?"""
@@ -1070,6 +1110,11 @@ def plan(
 
 
 _BOUND_SLACK = 0.99  # see ParkingPlanner._quicker
+# What ParkingPlanner._prepare_tree sets, of the planner and of its stats (see _searched_again)
+_TREE_STATE = ("target", "target_world", "packed", "lure", "entries", "tree_entries", "exit", "exit_entries",
+               "motions", "invalid", "search_skipped")  # fmt: skip
+_TREE_STATS = ("target_lines", "target_nodes", "target_lines_dropped", "target_strategy", "exit_moves",
+               "exit_time_s")  # fmt: skip
 
 
 def _runs_bound(path: Path, v: Vehicle) -> float:
