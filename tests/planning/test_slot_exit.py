@@ -170,3 +170,13 @@ def test_where_the_exit_alone_is_not_joined_the_trees_search_is_tried_too() -> N
     assert planner.lure and planner.stats.target_strategy == "single"
     again = planner.plan(0)
     np.testing.assert_array_equal(again.path.poses, first.path.poses)
+
+
+def test_the_trees_search_after_the_exit_keeps_the_deadline() -> None:
+    # The same lot with a time limit the fallback's tree search cannot keep: the first result is
+    # returned with the reason, no exception escapes.
+    sc = parkplan.random_lots("parallel", 299, seed=0)[298]
+    result = ParkingPlanner(sc, PlannerSettings(time_limit_s=4.0)).plan(0)
+    assert not result.success and result.stats.total_time_s < 4.0 + 1.0
+    # out of steps, then out of time in the tree's search; or out of time already in the first
+    assert "time limit" in result.stats.stop_reason or "within 4 s" in result.stats.stop_reason

@@ -653,7 +653,11 @@ class ParkingPlanner:
         try:
             if self._with_search is None:
                 with stats.timed("tree_time_s"):
-                    self._prepare_tree(self.local.parked_poses(), search=True)
+                    try:
+                        self._prepare_tree(self.local.parked_poses(), search=True)
+                    except budget.OutOfTimeError as err:
+                        first.stats.stop_reason += f"; the time limit was reached in {err.stage} after it"
+                        return first
                 self._with_search = {name: getattr(self, name) for name in _TREE_STATE}
                 self._with_search_stats = {name: getattr(self.stats, name) for name in _TREE_STATS}
             vars(self).update(self._with_search)
