@@ -166,6 +166,7 @@ def test_where_the_exit_alone_is_not_joined_the_trees_search_is_tried_too() -> N
     assert "driver's exit alone" in first.stats.stop_reason
     assert parkplan.verify_result(sc, first).ok and parkplan.verify_trajectory(sc, first.trajectory).ok
     assert first.stats.target_strategy.startswith("search")
+    assert first.target_tree.n_nodes == first.stats.target_nodes  # the tree it planned with
     # the planner's own tree is what it was, and the same seed plans the same again
     assert planner.lure and planner.stats.target_strategy == "single"
     again = planner.plan(0)

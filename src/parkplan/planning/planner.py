@@ -469,7 +469,8 @@ class ParkingPlanner:
         )  # fmt: skip
         self.invalid: tuple[Status, str] | None = None
         self.target: TargetTree | None = None
-        self.search_skipped = False
+        if reuse is None:  # a replan keeps the tree it cuts, and so whether its search was left out
+            self.search_skipped = False
         self._with_search: dict | None = None  # the tree with its search, where built (_searched_again)
         self._with_search_stats: dict = {}
         self.exit_entries = self.motions = None
@@ -528,12 +529,12 @@ class ParkingPlanner:
         it (:meth:`_searched_again`)."""
         s, v = self.settings, self.local.vehicle
         tree, exit_line, searched = None, None, False
-        self.search_skipped = False
         if reuse is not None:
             tree = _cut_tree(reuse, self.checker)
         elif self.slot is not None:
             tree, exit_line, searched = self._built_tree(parked, search)
-            self.search_skipped = searched and exit_line is not None and not search
+            will_search = s.tree.search_max_nodes > 0 and s.tree.search_max_exits > 0
+            self.search_skipped = searched and exit_line is not None and not search and will_search
         self.target = tree or point_tree(self.local.goal)
         self.target_world = _tree_to_frame(self.target, self.frame)
         st = self.stats
@@ -563,9 +564,11 @@ class ParkingPlanner:
     def _built_tree(self, parked: np.ndarray, search: bool) -> tuple[TargetTree, ExitLine | None, bool]:
         """The slot's target tree, the driver's exit, and whether that was searched for here. In a
         parallel or echelon slot where the one-move strategy and the shuffle give no complete line,
-        the exit comes first, and only where there is none the tree's search too (perpendicular
-        and open searches also find turns and escapes away from the slot, which the exit does not
-        look for: TPCAP case 19's turn-round lines)."""
+        the exit comes first, and only where there is none (or ``search``: :meth:`_searched_again`)
+        the tree's search too. Perpendicular and open slots keep their search, whose turn-round
+        lines and escapes away from the slot the exit does not look for (TPCAP case 19); an
+        echelon search turns round too, and where an exit is found those lines are not built (the
+        first 200 generated echelon lots of seed 0 plan no slower for it)."""
         s, v, kind = self.settings, self.local.vehicle, self.slot.kind
         model, exits = self.checker.model, self.slot.exits
         if kind not in ("parallel", "echelon"):
@@ -575,7 +578,7 @@ class ParkingPlanner:
         tree = build_tree(kind, model, v, parked, s.tree, exits=self.slot.exits, shuffle=True, search=False)
         if any(line.complete for line in tree.lines):
             return tree, None, False
-        exit_line = self._driver_exit(tree, parked, None)
+        exit_line = self.exit if search and self.exit is not None else self._driver_exit(tree, parked, None)
         if exit_line is None or search:
             tree = build_tree(kind, model, v, parked, s.tree, exits=self.slot.exits, shuffle=True)
         return tree, exit_line, True
@@ -661,11 +664,13 @@ class ParkingPlanner:
                 self._with_search = {name: getattr(self, name) for name in _TREE_STATE}
                 self._with_search_stats = {name: getattr(self.stats, name) for name in _TREE_STATS}
             vars(self).update(self._with_search)
-            if self.invalid is not None or self.lure:
+            if self.invalid is not None or self.lure or not self.target.strategy.startswith("search"):
+                first.stats.stop_reason += "; the tree's search, tried after, added no line"
                 return first
             again = replace(stats, **self._with_search_stats)
             result = self._search(rng, again)
             if not result.success:
+                first.stats.stop_reason += f"; with the tree's search after it: {result.stats.stop_reason}"
                 return first
             alone = f"{first.stats.stop_reason} into the driver's exit alone"
             result.stats.stop_reason = f"{result.stats.stop_reason}, after {alone}"
@@ -1020,7 +1025,10 @@ class ParkingPlanner:
             poses = poses_from(self.frame, tr.poses)
             poses[0] = start
             tr = tr.moved(poses)
-        return PlanResult(r.status, back(r.path), r.stats, search, self.target_world, back(r.unsmoothed), tr)
+        world = self.target_world
+        if self._with_search is not None and r.target_tree is self._with_search["target"]:
+            world = self._with_search["target_world"]  # planned with the tree's search (_searched_again)
+        return PlanResult(r.status, back(r.path), r.stats, search, world, back(r.unsmoothed), tr)
 
 
 def _same_polygons(a, b) -> bool:
