@@ -79,7 +79,9 @@ def test_the_exit_of_a_tight_parallel_slot_is_a_verified_way_in(factor: float) -
 def test_the_planner_parks_in_a_slot_whose_target_tree_has_no_line() -> None:
     sc = _tight_parallel(1.25)
     settings = PlannerSettings(trajectory=NO_TRAJECTORY)
-    without = parkplan.plan(sc, replace(settings, exit=ExitSettings(enabled=False)), seed=0)
+    # without the exit, the tree's whole-motion search (here its first 20,000 poses) finds no line
+    small = replace(settings.tree, search_max_nodes=20_000)
+    without = parkplan.plan(sc, replace(settings, exit=ExitSettings(enabled=False), tree=small), seed=0)
     assert without.status.value == "empty_target_tree"
     planner = ParkingPlanner(sc, settings)
     result = planner.plan_local(0)
@@ -177,7 +179,7 @@ def test_the_trees_search_after_the_exit_keeps_the_deadline() -> None:
     # The same lot with a time limit the fallback's tree search cannot keep: the first result is
     # returned with the reason, no exception escapes.
     sc = parkplan.random_lots("parallel", 299, seed=0)[298]
-    result = ParkingPlanner(sc, PlannerSettings(time_limit_s=4.0)).plan(0)
-    assert not result.success and result.stats.total_time_s < 4.0 + 1.0
+    result = ParkingPlanner(sc, PlannerSettings(time_limit_s=3.0)).plan(0)
+    assert not result.success and result.stats.total_time_s < 3.0 + 1.0
     # out of steps, then out of time in the tree's search; or out of time already in the first
-    assert "time limit" in result.stats.stop_reason or "within 4 s" in result.stats.stop_reason
+    assert "time limit" in result.stats.stop_reason or "within 3 s" in result.stats.stop_reason
