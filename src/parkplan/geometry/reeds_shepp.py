@@ -272,18 +272,21 @@ def word_free(model: CollisionModel, x: float, y: float, yaw: float, kinds: np.n
     return True
 
 
+@njit(cache=True)
 def word_motions(kinds, lens, radius: float, step: float) -> tuple[np.ndarray, np.ndarray]:
     """A word's pieces as motions of at most ``step``: each piece split into ``ceil(|len| / step)``
     equal motions. Returns (curvatures, signed lengths), one per motion; tiny pieces are dropped."""
-    kap: list[float] = []
-    ds: list[float] = []
-    for kind, length in zip(kinds, lens, strict=True):
-        if abs(length) <= TINY_PIECE:
-            continue
-        m = max(1, math.ceil(abs(length) / step - 1e-12))
-        kap += [kind / radius] * m
-        ds += [length / m] * m
-    return np.array(kap), np.array(ds)
+    m = np.zeros(len(kinds), dtype=np.int64)
+    for p in range(len(kinds)):
+        if abs(lens[p]) > TINY_PIECE:
+            m[p] = max(1, math.ceil(abs(lens[p]) / step - 1e-12))
+    kap, ds = np.empty(m.sum()), np.empty(m.sum())
+    q = 0
+    for p in range(len(kinds)):
+        for _ in range(m[p]):
+            kap[q], ds[q] = kinds[p] / radius, lens[p] / m[p]
+            q += 1
+    return kap, ds
 
 
 @dataclass(frozen=True)

@@ -111,7 +111,7 @@ from parkplan.world.classify import ClassifySettings, SlotClass, classify
 from parkplan.world.frames import express_in, path_to_frame, poses_from, poses_to
 from parkplan.world.result import SOURCE_RRT, SOURCE_TREE, Path, PlanResult, PlanStats, SearchTree, Status
 from parkplan.world.scenario import Scenario
-from parkplan.world.trajectory import Trajectory, arc_lengths, duration_lower_bound
+from parkplan.world.trajectory import Trajectory, duration_lower_bound, gear_runs_of
 
 METHODS = ("model", "rrt")
 STOP_RULES = ("paper", "early", "anytime")
@@ -471,8 +471,8 @@ class ParkingPlanner:
         self.target: TargetTree | None = None
         if reuse is None:  # a replan keeps the tree it cuts, and so whether its search was left out
             self.search_skipped = False
-        self._with_search: dict | None = None  # the tree with its search, where built (_searched_again)
-        self._with_search_stats: dict = {}
+        # the tree with its search, where built (_searched_again): (planner state, stats figures)
+        self._with_search: tuple[dict, dict] | None = None
         self.exit_entries = self.motions = None
         if reuse is None:
             self.exit: ExitLine | None = None
@@ -575,12 +575,12 @@ class ParkingPlanner:
             return build_tree(kind, model, v, parked, s.tree, exits=exits, shuffle=True), None, False
         # There the tree's search leaves the slot as the exit does, in whole 0.1 m motions, and
         # where the aisle blocks every fixed-angle run (a narrow one) it fills its whole budget.
-        tree = build_tree(kind, model, v, parked, s.tree, exits=self.slot.exits, shuffle=True, search=False)
+        tree = build_tree(kind, model, v, parked, s.tree, exits=exits, shuffle=True, search=False)
         if any(line.complete for line in tree.lines):
             return tree, None, False
         exit_line = self.exit if search and self.exit is not None else self._driver_exit(tree, parked, None)
         if exit_line is None or search:
-            tree = build_tree(kind, model, v, parked, s.tree, exits=self.slot.exits, shuffle=True)
+            tree = build_tree(kind, model, v, parked, s.tree, exits=exits, shuffle=True)
         return tree, exit_line, True
 
     def _driver_exit(self, tree: TargetTree, parked: np.ndarray, reuse: TargetTree | None) -> ExitLine | None:
@@ -661,13 +661,14 @@ class ParkingPlanner:
                     except budget.OutOfTimeError as err:
                         first.stats.stop_reason += f"; the time limit was reached in {err.stage} after it"
                         return first
-                self._with_search = {name: getattr(self, name) for name in _TREE_STATE}
-                self._with_search_stats = {name: getattr(self.stats, name) for name in _TREE_STATS}
-            vars(self).update(self._with_search)
+                self._with_search = ({name: getattr(self, name) for name in _TREE_STATE},
+                                     {name: getattr(self.stats, name) for name in _TREE_STATS})  # fmt: skip
+            state, figures = self._with_search
+            vars(self).update(state)
             if self.invalid is not None or self.lure or not self.target.strategy.startswith("search"):
                 first.stats.stop_reason += "; the tree's search, tried after, added no line"
                 return first
-            again = replace(stats, **self._with_search_stats)
+            again = replace(stats, **figures)
             result = self._search(rng, again)
             if not result.success:
                 first.stats.stop_reason += f"; with the tree's search after it: {result.stats.stop_reason}"
@@ -1026,8 +1027,8 @@ class ParkingPlanner:
             poses[0] = start
             tr = tr.moved(poses)
         world = self.target_world
-        if self._with_search is not None and r.target_tree is self._with_search["target"]:
-            world = self._with_search["target_world"]  # planned with the tree's search (_searched_again)
+        if self._with_search is not None and r.target_tree is self._with_search[0]["target"]:
+            world = self._with_search[0]["target_world"]  # planned with the tree's search (_searched_again)
         return PlanResult(r.status, back(r.path), r.stats, search, world, back(r.unsmoothed), tr)
 
 
@@ -1132,11 +1133,7 @@ _TREE_STATS = ("target_lines", "target_nodes", "target_lines_dropped", "target_s
 def _runs_bound(path: Path, v: Vehicle) -> float:
     """The least time [s] of ``path``'s gear runs, each from rest to rest at ``v``'s speed and
     acceleration limits (:func:`~parkplan.world.trajectory.duration_lower_bound`)."""
-    if path.n_steps == 0:
-        return 0.0
-    cuts = np.flatnonzero(np.diff(path.directions)) + 1
-    runs = np.add.reduceat(arc_lengths(path.poses), np.concatenate(([0], cuts)))
-    return duration_lower_bound(runs, v.max_speed, v.max_accel)
+    return duration_lower_bound(gear_runs_of(path), v.max_speed, v.max_accel)
 
 
 def _path(v, poses, dirs, kap, source) -> Path:

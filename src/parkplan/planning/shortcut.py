@@ -411,22 +411,6 @@ def _step_lengths(poses: np.ndarray) -> np.ndarray:
 
 
 @njit(cache=True)
-def _word_motions(kinds: np.ndarray, lens: np.ndarray, radius: float, step: float):
-    """:func:`~parkplan.geometry.reeds_shepp.word_motions`, in the kernel."""
-    m = np.zeros(kinds.shape[0], dtype=np.int64)
-    for p in range(kinds.shape[0]):
-        if abs(lens[p]) > TINY_PIECE:
-            m[p] = max(1, math.ceil(abs(lens[p]) / step - 1e-12))
-    kap, ds = np.empty(m.sum()), np.empty(m.sum())
-    q = 0
-    for p in range(kinds.shape[0]):
-        for _ in range(m[p]):
-            kap[q], ds[q] = kinds[p] / radius, lens[p] / m[p]
-            q += 1
-    return kap, ds
-
-
-@njit(cache=True)
 def _later_poses(at: int, n: int, every: int, cusps: np.ndarray) -> np.ndarray:
     """The poses a word from pose ``at`` may end at: every ``every``-th from ``at + 2``, every
     direction change after ``at + 1``, and the end, in order."""
@@ -501,7 +485,7 @@ def _tighten_kernel(soft, hard, plan, word, limits, rates_, weights):
             at = nxt
             continue
         j = later[entry]
-        kap, ds = _word_motions(kinds, lens, radius, step)
+        kap, ds = word_motions(kinds, lens, radius, step)
         word_poses = replay_arcs(poses[at].copy(), kap, ds)[1:]
         if word_poses.shape[0] > 0:
             word_poses[-1, :] = poses[j]  # the word ends there exactly, up to rounding
